@@ -1,0 +1,383 @@
+"""A module's presence on the bus: one session, its publishers, subscribers and RPC servers.
+
+This is where the measured Zenoh gotchas are absorbed once (../ZENOH.md §1.3): the session is
+closed explicitly (callback threads otherwise hang the exit), tokens are held on the object,
+queries are served from worker threads and never from Zenoh callbacks, `matching_status` is read
+through `.matching`, state streams use ring buffers and late joiners get the last sample.
+"""
+from __future__ import annotations
+
+import logging
+import os
+import socket
+import threading
+import time
+from collections import deque
+from itertools import count
+from typing import Any, Callable, Generic, Iterator, NamedTuple, TypeVar
+
+import msgspec
+import zenoh
+import zenoh.ext as zext
+
+from shared.bus import codec
+from shared.bus.codec import DecodeError, Header, decode, encode, encoding_of
+from shared.bus.keys import alive_key, meta_key, validate_chunk, validate_key
+from shared.bus.messages import RpcReply, RpcRequest
+from shared.bus.rpc import RpcError, Vocabulary
+from shared.bus.settings import BusSettings, open_session
+from shared.bus.words import parse_words
+
+T = TypeVar("T", bound=msgspec.Struct)
+R = TypeVar("R", bound=msgspec.Struct)
+_TEXT_ENCODINGS = ("text/plain", "zenoh/string")
+
+
+class Received(NamedTuple, Generic[T]):
+    key: str
+    msg: T
+    header: Header | None
+
+
+class BurstLog:
+    """Logs the first of a burst of similar problems and how many followed, at most once a second."""
+
+    def __init__(self, log: logging.Logger, period: float = 1.0) -> None:
+        self._log, self._period, self._last, self._suppressed = log, period, 0.0, 0
+
+    def __call__(self, text: str) -> None:
+        now = time.monotonic()
+        if now - self._last >= self._period:
+            more = f" (+{self._suppressed} similar)" if self._suppressed else ""
+            self._log.warning("%s%s", text, more)
+            self._last, self._suppressed = now, 0
+        else:
+            self._suppressed += 1
+
+
+class Publisher(Generic[T]):
+    """Typed publisher; `latched` keeps the last sample for subscribers that join later."""
+
+    def __init__(self, node: "Node", key: str, cls: type[T], latched: bool = True) -> None:
+        self.key, self.cls, self._node = key, cls, node
+        encoding = zenoh.Encoding(encoding_of(cls))
+        if latched:
+            self._pub = zext.declare_advanced_publisher(
+                node.session, key, encoding=encoding, cache=zext.CacheConfig(max_samples=1),
+                publisher_detection=True)
+        else:
+            self._pub = node.session.declare_publisher(key, encoding=encoding)
+        self._seq = count()
+
+    def put(self, msg: T) -> None:
+        if type(msg) is not self.cls:
+            raise TypeError(f"{self.key} carries {self.cls.__name__}, not {type(msg).__name__}")
+        self._pub.put(encode(msg), attachment=Header.now(next(self._seq), self._node.name).pack())
+
+    @property
+    def matching(self) -> bool:
+        """True when at least one subscriber is there (gotcha: the status object is always truthy)."""
+        return bool(self._pub.matching_status.matching)
+
+    def wait_matching(self, timeout: float) -> bool:
+        deadline = time.monotonic() + timeout
+        while not self.matching:
+            if time.monotonic() > deadline:
+                return False
+            time.sleep(0.002)
+        return True
+
+
+class Subscriber(Generic[T]):
+    """Typed subscriber with a ring buffer: `latest()`, `recv(timeout)`, iteration, or a callback.
+
+    Samples that do not decode as `cls` are counted in `errors`, logged once per burst and dropped.
+    A callback runs on this subscriber's own thread, never on Zenoh's, so it may use the bus.
+    """
+
+    def __init__(self, node: "Node", key: str, cls: type[T], depth: int = 8,
+                 on_message: Callable[[T], None] | None = None, latched: bool = True) -> None:
+        self.key, self.cls = key, cls
+        self.errors = 0
+        self.received = 0
+        self._encoding = encoding_of(cls)
+        self._buffer: deque[Received[T]] = deque(maxlen=depth)
+        self._ready = threading.Condition()
+        self._closed = False
+        self._warn = BurstLog(node.log)
+        self._on_message = on_message
+        self._callback_queue: deque[T] = deque(maxlen=max(depth, 64))
+        if on_message is not None:
+            threading.Thread(target=self._dispatch, name=f"sub:{key}", daemon=True).start()
+        if latched:
+            self._sub = zext.declare_advanced_subscriber(
+                node.session, key, self._on_sample,
+                history=zext.HistoryConfig(detect_late_publishers=True, max_samples=1))
+        else:
+            self._sub = node.session.declare_subscriber(key, self._on_sample)
+        node._on_close(self._close)
+
+    def _on_sample(self, sample: zenoh.Sample) -> None:
+        key = str(sample.key_expr)
+        try:
+            msg = decode(sample.payload.to_bytes(), self.cls, str(sample.encoding), where=key)
+        except DecodeError as exc:
+            self.errors += 1
+            self._warn(f"dropped a bad sample on {exc} [{self.errors} rejected so far]")
+            return
+        item = Received(key, msg, Header.unpack(sample.attachment.to_bytes() if sample.attachment else None))
+        with self._ready:
+            self.received += 1
+            self._buffer.append(item)
+            if self._on_message is not None:
+                self._callback_queue.append(msg)
+            self._ready.notify_all()
+
+    def _dispatch(self) -> None:
+        while True:
+            with self._ready:
+                while not self._callback_queue and not self._closed:
+                    self._ready.wait()
+                if self._closed:
+                    return
+                msg = self._callback_queue.popleft()
+            try:
+                self._on_message(msg)   # type: ignore[misc]
+            except Exception:  # a bad callback must not kill the stream
+                logging.getLogger(__name__).exception("callback on %s failed", self.key)
+
+    def _close(self) -> None:
+        with self._ready:
+            self._closed = True
+            self._ready.notify_all()
+
+    def latest(self) -> T | None:
+        """The newest message, left in the buffer."""
+        with self._ready:
+            return self._buffer[-1].msg if self._buffer else None
+
+    def next(self, timeout: float | None = None) -> Received[T] | None:
+        """The oldest unread sample with its key and header, or None after `timeout` seconds."""
+        with self._ready:
+            if not self._ready.wait_for(lambda: self._buffer or self._closed, timeout):
+                return None
+            return self._buffer.popleft() if self._buffer else None
+
+    def recv(self, timeout: float | None = None) -> T | None:
+        item = self.next(timeout)
+        return item.msg if item else None
+
+    def __iter__(self) -> Iterator[T]:
+        while (item := self.next()) is not None:
+            yield item.msg
+
+
+class RpcClient:
+    """Word RPC to one key (`teo/leftArm/rpc`), with a timeout and a clear error if nobody answers."""
+
+    def __init__(self, node: "Node", key: str, timeout: float = 2.0) -> None:
+        self.key, self.timeout = key, timeout
+        self._querier = node.session.declare_querier(key, timeout=timeout)
+        self._encoding = zenoh.Encoding(encoding_of(RpcRequest))
+
+    def ask(self, *words: Any) -> RpcReply:
+        """The whole reply, failures included; raises RpcError only when no one answers."""
+        payload = encode(RpcRequest(list(words)))
+        for reply in self._querier.get(payload=payload, encoding=self._encoding):
+            if reply.ok is None:
+                raise RpcError(f"{self.key}: {reply.err.payload.to_string()}")
+            try:
+                return decode(reply.ok.payload.to_bytes(), RpcReply, str(reply.ok.encoding), where=self.key)
+            except DecodeError as exc:
+                raise RpcError(f"{self.key}: malformed reply: {exc}") from None
+        raise RpcError(f"no module answers on {self.key} within {self.timeout:g} s")
+
+    def call(self, *words: Any) -> Any:
+        """The reply's value; raises RpcError with the module's message on `[fail]`."""
+        reply = self.ask(*words)
+        if not reply.ok:
+            raise RpcError(reply.error)
+        return reply.value
+
+    def call_text(self, text: str) -> Any:
+        return self.call(*parse_words(text))
+
+
+class Node:
+    """One module's session: presence token `@alive/<name>`, a `@meta/<name>` description of its
+    keys, and the factories for publishers, subscribers and RPC."""
+
+    def __init__(self, name: str, settings: BusSettings | None = None, *, presence: bool = True) -> None:
+        self.name = validate_chunk(name, "module name")
+        self.settings = settings or BusSettings.from_env()
+        self.log = logging.getLogger(name)
+        self.session = open_session(self.settings)
+        self.keys: dict[str, set[str]] = {"pub": set(), "sub": set(), "rpc": set()}
+        self._closers: list[Callable[[], None]] = []
+        self._closed = False
+        self._started = time.time()
+        self._token: zenoh.LivelinessToken | None = None
+        if presence:
+            self.announce()
+
+    # -- streams -------------------------------------------------------------------------------
+    def publisher(self, key: str, cls: type[T], latched: bool = True) -> Publisher[T]:
+        self.keys["pub"].add(validate_key(key))
+        return Publisher(self, key, cls, latched)
+
+    def subscriber(self, key: str, cls: type[T], depth: int = 8,
+                   on_message: Callable[[T], None] | None = None, latched: bool = True) -> Subscriber[T]:
+        self.keys["sub"].add(validate_key(key))
+        return Subscriber(self, key, cls, depth, on_message, latched)
+
+    # -- RPC -----------------------------------------------------------------------------------
+    def serve(self, key: str, vocabulary: Vocabulary) -> None:
+        """Answers word commands on `key` from `vocabulary` (msgpack RpcRequest, or plain text)."""
+        self.keys["rpc"].add(validate_key(key))
+        warn = BurstLog(self.log)
+
+        def handle(query: zenoh.Query) -> None:
+            try:
+                words = self._request_words(query)
+                reply = RpcReply(ok=True, value=codec.plain(vocabulary.dispatch(words)))
+            except DecodeError as exc:
+                warn(f"bad request on {exc}")
+                reply = RpcReply(ok=False, error=str(exc))
+            except RpcError as exc:
+                reply = RpcReply(ok=False, error=str(exc))
+            except Exception as exc:  # a handler bug answers [fail] and the module keeps serving
+                self.log.exception("%s: command failed", key)
+                reply = RpcReply(ok=False, error=f"internal error: {type(exc).__name__}: {exc}")
+            query.reply(key, encode(reply), encoding=encoding_of(RpcReply))
+
+        self._serve_raw(key, handle)
+
+    @staticmethod
+    def _request_words(query: zenoh.Query) -> list[Any]:
+        payload = query.payload.to_bytes() if query.payload is not None else b""
+        encoding = str(query.encoding) if query.encoding is not None else ""
+        if encoding.startswith(_TEXT_ENCODINGS):
+            return parse_words(payload.decode("utf-8", "replace"))
+        return decode(payload, RpcRequest, where=str(query.key_expr)).words
+
+    def serve_typed(self, key: str, request_cls: type[T], handler: Callable[[T], msgspec.Struct]) -> None:
+        """Answers typed requests (e.g. a rollout batch) with a typed reply; errors become reply_err."""
+        self.keys["rpc"].add(validate_key(key))
+
+        def handle(query: zenoh.Query) -> None:
+            try:
+                request = decode(query.payload.to_bytes() if query.payload is not None else b"",
+                                 request_cls, where=key)
+                result = handler(request)
+                query.reply(key, encode(result), encoding=encoding_of(type(result)))
+            except (RpcError, DecodeError, ValueError) as exc:
+                query.reply_err(str(exc))
+            except Exception as exc:
+                self.log.exception("%s: request failed", key)
+                query.reply_err(f"internal error: {type(exc).__name__}: {exc}")
+
+        self._serve_raw(key, handle)
+
+    def client(self, key: str, timeout: float = 2.0) -> RpcClient:
+        return RpcClient(self, validate_key(key), timeout)
+
+    def request(self, key: str, msg: msgspec.Struct, reply_cls: type[R], timeout: float = 10.0) -> R:
+        """One typed request to whoever serves `key`; raises RpcError on an error or no answer."""
+        for reply in self.session.get(key, payload=encode(msg), encoding=encoding_of(type(msg)),
+                                      timeout=timeout):
+            if reply.ok is None:
+                raise RpcError(f"{key}: {reply.err.payload.to_string()}")
+            try:
+                return decode(reply.ok.payload.to_bytes(), reply_cls, str(reply.ok.encoding), where=key)
+            except DecodeError as exc:
+                raise RpcError(f"{key}: malformed reply: {exc}") from None
+        raise RpcError(f"no module answers on {key} within {timeout:g} s")
+
+    def _serve_raw(self, key: str, handle: Callable[[zenoh.Query], None]) -> None:
+        queryable = self.session.declare_queryable(key, zenoh.handlers.FifoChannel(256))
+
+        def worker() -> None:
+            while True:
+                try:
+                    query = queryable.recv()
+                except zenoh.ZError:      # the session closed: this worker's life is over
+                    return
+                with query:
+                    handle(query)
+
+        threading.Thread(target=worker, name=f"rpc:{key}", daemon=True).start()
+
+    # -- presence ------------------------------------------------------------------------------
+    def announce(self) -> None:
+        """Declares this module alive (token held on the object) and serves its description."""
+        if self._token is None:
+            self._serve_raw(meta_key(self.name), self._reply_meta)
+            self._token = self.session.liveliness().declare_token(alive_key(self.name))
+
+    def _reply_meta(self, query: zenoh.Query) -> None:
+        info = {"name": self.name, "pid": os.getpid(), "host": socket.gethostname(),
+                "started": self._started, "keys": {k: sorted(v) for k, v in self.keys.items()}}
+        query.reply(meta_key(self.name), codec.pack(info), encoding="application/msgpack")
+
+    def live_modules(self, timeout: float = 1.0) -> dict[str, dict[str, Any]]:
+        """Modules whose presence token is live, with what each declares (pid, host, keys)."""
+        names = {str(r.ok.key_expr).rsplit("/", 1)[-1]
+                 for r in self.session.liveliness().get("@alive/*", timeout=timeout) if r.ok}
+        found: dict[str, dict[str, Any]] = {n: {"name": n, "keys": {}} for n in names}
+        for r in self.session.get("@meta/*", timeout=timeout):
+            if r.ok:
+                info = msgspec.msgpack.decode(r.ok.payload.to_bytes())
+                if info.get("name") in found:
+                    found[info["name"]] = info
+        return found
+
+    def watch_presence(self) -> "Presence":
+        return Presence(self)
+
+    # -- life ----------------------------------------------------------------------------------
+    def _on_close(self, fn: Callable[[], None]) -> None:
+        self._closers.append(fn)
+
+    def close(self) -> None:
+        """Undeclares everything; safe to call twice and from a signal handler's thread."""
+        if self._closed:
+            return
+        self._closed = True
+        for fn in self._closers:
+            fn()
+        self._token = None
+        self.session.close()
+
+    def __enter__(self) -> "Node":
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+class Presence:
+    """Live module names, kept current by a liveliness subscriber (history: tokens already there)."""
+
+    def __init__(self, node: Node) -> None:
+        self.alive: set[str] = set()
+        self._changed = threading.Condition()
+        node.session.liveliness().declare_subscriber("@alive/*", self._on_token, history=True)
+        node._on_close(self._wake)
+
+    def _on_token(self, sample: zenoh.Sample) -> None:
+        name = str(sample.key_expr).rsplit("/", 1)[-1]
+        with self._changed:
+            if sample.kind == zenoh.SampleKind.PUT:
+                self.alive.add(name)
+            else:
+                self.alive.discard(name)
+            self._changed.notify_all()
+
+    def _wake(self) -> None:
+        with self._changed:
+            self._changed.notify_all()
+
+    def wait(self, predicate: Callable[[set[str]], bool], timeout: float) -> bool:
+        """Waits until `predicate(alive)` holds; False after `timeout` seconds."""
+        with self._changed:
+            return self._changed.wait_for(lambda: predicate(self.alive), timeout)
