@@ -1,0 +1,9 @@
+# CLEAN (thesis ch. 7.3.1 / 7.4.1): a coloured marker held in the left hand; the tracked
+# feature is its X Y Z in the root frame.
+robot: teo
+objects:
+  - name: marker
+    shape: sphere
+    size: [0.025]
+    colour: [255, 220, 0]
+    attached_to: leftArm

@@ -1,0 +1,142 @@
+"""A simulated Xtion RGB-D camera rendered without a display: vectorized numpy ray casting.
+
+DART's OSG viewer needs an X display, so the camera casts one ray per pixel against the scene's
+primitive shapes (boxes, spheres, cylinders) itself, each primitive only over the pixel rectangle
+its bounding box projects to, with a z-buffer. Colours are flat, so a colour tracker segments
+objects exactly; depth is the optical-axis distance in mm (0 = no return, as OpenNI reports).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+
+from .scene import CameraSpec
+
+# optical frame (x right, y down, z forward) expressed in the root frame (x forward, z up)
+_OPTICAL = np.array([[0.0, 0.0, 1.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]])
+_CORNERS = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], float)
+
+
+@dataclass(frozen=True)
+class Primitive:
+    """A shape to render: `size` is box extents (x y z), sphere (r,) or cylinder (r, h) along z."""
+    kind: Literal["box", "sphere", "cylinder"]
+    size: np.ndarray
+    pose: np.ndarray          # 4×4, root ← shape
+    colour: tuple[int, int, int]
+
+    def half_extents(self) -> np.ndarray:
+        s = np.asarray(self.size, float)
+        if self.kind == "box":
+            return s / 2
+        if self.kind == "sphere":
+            return np.full(3, s[0])
+        return np.array([s[0], s[0], s[1] / 2])
+
+
+def camera_pose(spec: CameraSpec, mount: np.ndarray | None = None) -> np.ndarray:
+    """4×4 root ← optical frame: `mount` (the robot's camera frame) or `spec.position` looking
+    along root +x, then tilted down by `spec.pitch_deg` about the optical x axis."""
+    if mount is None:
+        if spec.position is None:
+            raise ValueError("camera needs a mount frame from the robot or a `position`")
+        mount = np.eye(4)
+        mount[:3, :3], mount[:3, 3] = _OPTICAL, spec.position
+    p = -np.radians(spec.pitch_deg)
+    tilt = np.eye(4)
+    tilt[1:3, 1:3] = [[np.cos(p), -np.sin(p)], [np.sin(p), np.cos(p)]]
+    return np.asarray(mount, float) @ tilt
+
+
+class DepthCamera:
+    """Pinhole RGB-D camera with registered colour and depth (same viewpoint and intrinsics)."""
+
+    def __init__(self, spec: CameraSpec, mount: np.ndarray | None = None) -> None:
+        self.spec = spec
+        self.pose = camera_pose(spec, mount)
+        u, v = np.meshgrid(np.arange(spec.width), np.arange(spec.height))
+        # ray directions with unit z: the ray parameter t is the depth along the optical axis
+        self._rays = np.stack([(u - spec.cx) / spec.fx, (v - spec.cy) / spec.fy,
+                               np.ones_like(u, float)], axis=-1).astype(np.float32)
+
+    def project(self, point: np.ndarray) -> tuple[float, float, float]:
+        """Pixel (u, v) and depth (m) of a root-frame point."""
+        x, y, z = np.linalg.solve(self.pose, np.append(point, 1.0))[:3]
+        s = self.spec
+        return s.fx * x / z + s.cx, s.fy * y / z + s.cy, z
+
+    def render(self, primitives: list[Primitive]) -> tuple[np.ndarray, np.ndarray]:
+        """Returns (rgb uint8 H×W×3, depth uint16 H×W in mm)."""
+        s = self.spec
+        zbuf = np.full((s.height, s.width), np.inf, np.float32)
+        rgb = np.empty((s.height, s.width, 3), np.uint8)
+        rgb[:] = s.background
+        for prim in primitives:
+            window = self._window(prim)
+            if window is None:
+                continue
+            v0, v1, u0, u1 = window
+            local = np.linalg.solve(prim.pose, self.pose)            # shape ← camera
+            rays = self._rays[v0:v1, u0:u1] @ local[:3, :3].T.astype(np.float32)
+            t = _INTERSECT[prim.kind](local[:3, 3].astype(np.float32), rays, prim)
+            zb = zbuf[v0:v1, u0:u1]
+            hit = (t >= s.near) & (t <= s.far) & (t < zb)
+            zb[hit] = t[hit]
+            rgb[v0:v1, u0:u1][hit] = prim.colour
+        depth = np.where(np.isfinite(zbuf), np.rint(zbuf * 1000.0), 0).astype(np.uint16)
+        return rgb, depth
+
+    def _window(self, prim: Primitive) -> tuple[int, int, int, int] | None:
+        """Pixel rows/cols the primitive's bounding box covers, or None when out of view."""
+        s = self.spec
+        corners = np.c_[_CORNERS * prim.half_extents(), np.ones(8)] @ prim.pose.T
+        cam = np.linalg.solve(self.pose, corners.T).T[:, :3]
+        if (cam[:, 2] < s.near).all() or (cam[:, 2] > s.far).all():
+            return None
+        if (cam[:, 2] < 1e-3).any():                                   # straddles the camera plane
+            return 0, s.height, 0, s.width
+        u = s.fx * cam[:, 0] / cam[:, 2] + s.cx
+        v = s.fy * cam[:, 1] / cam[:, 2] + s.cy
+        u0, u1 = max(int(np.floor(u.min())), 0), min(int(np.ceil(u.max())) + 1, s.width)
+        v0, v1 = max(int(np.floor(v.min())), 0), min(int(np.ceil(v.max())) + 1, s.height)
+        return (v0, v1, u0, u1) if u0 < u1 and v0 < v1 else None
+
+
+def _box(o: np.ndarray, d: np.ndarray, prim: Primitive) -> np.ndarray:
+    h = prim.half_extents().astype(np.float32)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        inv = 1.0 / d
+        t1, t2 = (-h - o) * inv, (h - o) * inv
+        near = np.nanmax(np.minimum(t1, t2), axis=-1)
+        far = np.nanmin(np.maximum(t1, t2), axis=-1)
+    return np.where((far >= near) & (near > 0), near, np.inf)
+
+
+def _sphere(o: np.ndarray, d: np.ndarray, prim: Primitive) -> np.ndarray:
+    r = float(prim.size[0])
+    a = np.einsum("...i,...i", d, d)
+    b = d @ o
+    disc = b * b - a * (o @ o - r * r)
+    with np.errstate(invalid="ignore"):
+        t = (-b - np.sqrt(disc)) / a
+    return np.where((disc >= 0) & (t > 0), t, np.inf)
+
+
+def _cylinder(o: np.ndarray, d: np.ndarray, prim: Primitive) -> np.ndarray:
+    r, h = float(prim.size[0]), float(prim.size[1]) / 2
+    dx, dy, dz = d[..., 0], d[..., 1], d[..., 2]
+    a = dx * dx + dy * dy
+    b = o[0] * dx + o[1] * dy
+    disc = b * b - a * (o[0] ** 2 + o[1] ** 2 - r * r)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        side = (-b - np.sqrt(disc)) / a
+        side = np.where((disc >= 0) & (side > 0) & (np.abs(o[2] + side * dz) <= h), side, np.inf)
+        cap = (np.copysign(h, o[2]) - o[2]) / dz                       # the cap facing the camera
+    cx, cy = o[0] + cap * dx, o[1] + cap * dy
+    cap = np.where((cap > 0) & (cx * cx + cy * cy <= r * r), cap, np.inf)
+    return np.minimum(side, cap)
+
+
+_INTERSECT = {"box": _box, "sphere": _sphere, "cylinder": _cylinder}
