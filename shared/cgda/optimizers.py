@@ -1,0 +1,285 @@
+"""Optimizers for CGDA execution (thesis ch. 6.1 / 7.3) behind one ask/tell interface.
+
+`ask()` hands out a batch of candidates that can be evaluated in parallel (one batch of
+simulator rollouts), `tell(X, f)` returns their fitness (minimised). Both optimizers share the
+stop rules of the thesis: `patience` generations without improvement of the best fitness, plus
+an evaluation budget and a target fitness (the ε stop of the execution strategies).
+
+- `SteadyStateGA`: the thesis's steady-state GA (ECF `SteadyStateTournament`, floating-point
+  genotype): tournaments of 3, the worst of each is replaced by the offspring of the other two,
+  the child is mutated with probability 0.7.
+- `CMAES`: pycma's `CMAEvolutionStrategy` on the bounds rescaled to the unit cube, so `sigma0`
+  is a fraction of every gene's range.
+"""
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any, Literal
+
+import cma
+import numpy as np
+
+
+@dataclass(frozen=True)
+class Best:
+    """Best candidate seen so far."""
+    x: np.ndarray
+    f: float
+
+
+def as_bounds(bounds: Any) -> np.ndarray:
+    """Validates `bounds` as a `[dim, 2]` array of finite (lower, upper) pairs with lower < upper."""
+    b = np.asarray(bounds, dtype=float)
+    if b.ndim != 2 or b.shape[1] != 2 or b.shape[0] == 0:
+        raise ValueError(f"bounds must have shape [dim, 2] (lower, upper per gene), got {b.shape}")
+    bad = np.flatnonzero(~np.isfinite(b).all(axis=1) | (b[:, 0] >= b[:, 1]))
+    if bad.size:
+        i = int(bad[0])
+        raise ValueError(f"bounds of gene {i} must be finite with lower < upper, got {b[i].tolist()}")
+    return b
+
+
+class Optimizer(ABC):
+    """Ask/tell minimiser within box bounds, with the shared stop rules.
+
+    A *generation* is `generation_size` evaluations (the population size for the GA, λ for
+    CMA-ES); `stop()` is true after `patience` whole generations in which the best fitness did
+    not decrease (`None`: no such rule), after `max_evaluations`, or once the best fitness is
+    below `target`.
+    """
+
+    def __init__(self, bounds: Any, *, generation_size: int, patience: int | None = 10,
+                 max_evaluations: int | None = None, target: float | None = None) -> None:
+        self.bounds = as_bounds(bounds)
+        if generation_size < 1:
+            raise ValueError(f"generation_size must be >= 1, got {generation_size}")
+        if patience is not None and patience < 1:
+            raise ValueError(f"patience must be >= 1, got {patience}")
+        if max_evaluations is not None and max_evaluations < 1:
+            raise ValueError(f"max_evaluations must be >= 1, got {max_evaluations}")
+        self.generation_size = generation_size
+        self.patience = patience
+        self.max_evaluations = max_evaluations
+        self.target = target
+        self.evaluations = 0
+        self.generations = 0
+        self.stalled = 0                        # whole generations without improvement
+        self.history: list[tuple[int, float]] = []   # (evaluations, best f) after each tell
+        self._best: Best | None = None
+        self._best_at_generation = np.inf
+        self._pending: np.ndarray | None = None
+
+    @property
+    def dim(self) -> int:
+        return self.bounds.shape[0]
+
+    @property
+    def best(self) -> Best:
+        if self._best is None:
+            raise RuntimeError("no candidate has been evaluated yet: call ask() and tell() first")
+        return self._best
+
+    def ask(self) -> np.ndarray:
+        """Next batch of candidates `[batch, dim]`, always within the bounds."""
+        if self._pending is not None:
+            raise RuntimeError("ask() called twice: tell() the fitness of the previous batch first")
+        X = np.clip(self._ask(), self.bounds[:, 0], self.bounds[:, 1])
+        self._pending = X
+        return X.copy()
+
+    def tell(self, X: np.ndarray, f: Any) -> None:
+        """Fitness `f[batch]` of the batch `X` from the last `ask()`; NaN and ±inf count as the worst."""
+        if self._pending is None:
+            raise RuntimeError("tell() without a pending ask()")
+        X = np.asarray(X, dtype=float)
+        if X.shape != self._pending.shape or not np.array_equal(X, self._pending):
+            raise ValueError(f"tell() needs the {self._pending.shape} candidates returned by the last ask()")
+        f = np.asarray(f, dtype=float)
+        if f.shape != (X.shape[0],):
+            raise ValueError(f"fitness must have shape ({X.shape[0]},), one value per candidate, got {f.shape}")
+        f = np.where(np.isfinite(f), f, np.inf)
+        self._tell(f)
+        self._pending = None
+        i = int(np.argmin(f))
+        if self._best is None or f[i] < self._best.f:
+            self._best = Best(X[i].copy(), float(f[i]))
+        before = self.evaluations // self.generation_size
+        self.evaluations += X.shape[0]
+        for _ in range(self.evaluations // self.generation_size - before):
+            self.generations += 1
+            self.stalled = 0 if self._best.f < self._best_at_generation else self.stalled + 1
+            self._best_at_generation = self._best.f
+        self.history.append((self.evaluations, self._best.f))
+
+    def stop(self) -> bool:
+        """True once any stop rule holds (see the class docstring) or the method has converged."""
+        if self._best is not None and self.target is not None and self._best.f < self.target:
+            return True
+        if self.max_evaluations is not None and self.evaluations >= self.max_evaluations:
+            return True
+        return (self.patience is not None and self.stalled >= self.patience) or self._converged()
+
+    @abstractmethod
+    def _ask(self) -> np.ndarray: ...
+
+    @abstractmethod
+    def _tell(self, f: np.ndarray) -> None:
+        """Receives the fitness of `self._pending` (non-finite values already mapped to +inf)."""
+
+    def _converged(self) -> bool:
+        return False
+
+
+Crossover = Literal["arithmetic", "blx", "mixed"]
+Mutation = Literal["reset", "gaussian"]
+
+
+class SteadyStateGA(Optimizer):
+    """The thesis's steady-state tournament GA (ECF `SteadyStateTournament` on `FloatingPoint`).
+
+    The first `ask()` returns the random initial population. Each later `ask()` draws `batch`
+    tournaments of 3 *disjoint* individuals; for each, the two best are crossed and the child,
+    mutated with probability `mutation_prob`, replaces the worst (unconditionally, as in ECF).
+    Disjoint tournaments make the batch independent, so it can be evaluated in parallel; with
+    `batch=1` this is exactly ECF's sequential loop. A generation is `pop_size` evaluations.
+
+    Crossover (ECF picks one of the enabled operators at random per mating): `arithmetic`
+    (child = a·p1 + (1−a)·p2, a ~ U(0, 1)), `blx` (BLX-α, α = `blx_alpha`) or `mixed` (either).
+    Mutation: `reset` one random gene uniformly within its bounds (ECF `FloatingPointMutSimple`)
+    or `gaussian` noise of `gaussian_sigma`·range on every gene.
+    """
+
+    def __init__(self, bounds: Any, seed: int | None = None, *, pop_size: int = 30,
+                 batch: int | None = None, mutation_prob: float = 0.7, crossover: Crossover = "mixed",
+                 mutation: Mutation = "reset", blx_alpha: float = 0.5, gaussian_sigma: float = 0.05,
+                 patience: int = 10, max_evaluations: int | None = None,
+                 target: float | None = None) -> None:
+        if pop_size < 3:
+            raise ValueError(f"pop_size must be >= 3 for tournaments of 3, got {pop_size}")
+        batch = pop_size // 3 if batch is None else batch
+        if not 1 <= batch <= pop_size // 3:
+            raise ValueError(f"batch must be in [1, pop_size // 3 = {pop_size // 3}] (disjoint tournaments), got {batch}")
+        if not 0.0 <= mutation_prob <= 1.0:
+            raise ValueError(f"mutation_prob must be in [0, 1], got {mutation_prob}")
+        if crossover not in ("arithmetic", "blx", "mixed"):
+            raise ValueError(f"crossover must be 'arithmetic', 'blx' or 'mixed', got {crossover!r}")
+        if mutation not in ("reset", "gaussian"):
+            raise ValueError(f"mutation must be 'reset' or 'gaussian', got {mutation!r}")
+        super().__init__(bounds, generation_size=pop_size, patience=patience,
+                         max_evaluations=max_evaluations, target=target)
+        self.pop_size, self.batch, self.mutation_prob = pop_size, batch, mutation_prob
+        self.crossover, self.mutation = crossover, mutation
+        self.blx_alpha, self.gaussian_sigma = blx_alpha, gaussian_sigma
+        self.rng = np.random.default_rng(seed)
+        self.population: np.ndarray | None = None
+        self.fitness: np.ndarray | None = None
+        self._worst: np.ndarray | None = None     # slots the pending children replace
+
+    def _ask(self) -> np.ndarray:
+        lo, hi = self.bounds[:, 0], self.bounds[:, 1]
+        if self.population is None:
+            return self.rng.uniform(lo, hi, size=(self.pop_size, self.dim))
+        tournaments = self.rng.permutation(self.pop_size)[: 3 * self.batch].reshape(self.batch, 3)
+        ranked = np.take_along_axis(tournaments, np.argsort(self.fitness[tournaments], axis=1), axis=1)
+        self._worst = ranked[:, 2]
+        return np.array([self._mutate(self._cross(self.population[a], self.population[b]))
+                         for a, b in ranked[:, :2]])
+
+    def _tell(self, f: np.ndarray) -> None:
+        if self.population is None:
+            self.population, self.fitness = self._pending.copy(), f.copy()
+        else:
+            self.population[self._worst], self.fitness[self._worst] = self._pending, f
+
+    def _cross(self, p1: np.ndarray, p2: np.ndarray) -> np.ndarray:
+        kind = self.crossover if self.crossover != "mixed" else ("arithmetic", "blx")[self.rng.integers(2)]
+        if kind == "arithmetic":
+            a = self.rng.uniform()
+            return a * p1 + (1.0 - a) * p2
+        low, high = np.minimum(p1, p2), np.maximum(p1, p2)
+        spread = self.blx_alpha * (high - low)
+        return self.rng.uniform(low - spread, high + spread)
+
+    def _mutate(self, x: np.ndarray) -> np.ndarray:
+        lo, hi = self.bounds[:, 0], self.bounds[:, 1]
+        if self.rng.uniform() >= self.mutation_prob:
+            return x
+        x = x.copy()
+        if self.mutation == "reset":
+            j = self.rng.integers(self.dim)
+            x[j] = self.rng.uniform(lo[j], hi[j])
+        else:
+            x += self.rng.normal(0.0, self.gaussian_sigma * (hi - lo))
+        return x
+
+
+class CMAES(Optimizer):
+    """pycma's CMA-ES on the bounds mapped to [0, 1]^dim (`sigma0` is a fraction of each range).
+
+    The sampler draws from its own seeded generator (pycma's `randn` option) instead of the global
+    numpy state, so interleaved runs stay repeatable. pycma's own stop tests (tolfun, tolx,
+    tolstagnation, …) end the run; `patience` defaults to off because λ is small (7 at 3-D), so
+    "10 generations" would be only 70 evaluations and cut off runs that pycma still improves.
+    The flat-fitness test allows `FLAT_ITERATIONS` iterations, since discrete features (e.g.
+    % painted) give flat populations until the first hit.
+    """
+
+    FLAT_ITERATIONS = 10
+
+    def __init__(self, bounds: Any, seed: int | None = None, *, sigma0: float = 0.3,
+                 popsize: int | None = None, x0: Any = None, patience: int | None = None,
+                 max_evaluations: int | None = None, target: float | None = None) -> None:
+        b = as_bounds(bounds)
+        if not 0.0 < sigma0 <= 1.0:
+            raise ValueError(f"sigma0 is a fraction of the range and must be in (0, 1], got {sigma0}")
+        rng = np.random.default_rng(seed)
+        lo, hi = b[:, 0], b[:, 1]
+        u0 = rng.uniform(size=b.shape[0]) if x0 is None else (self._checked_x0(x0, b) - lo) / (hi - lo)
+        options: dict[str, Any] = {
+            "bounds": [0.0, 1.0], "seed": np.nan, "verbose": -9, "verb_log": 0, "verb_disp": 0,
+            "randn": lambda lam, n: rng.standard_normal((lam, n)), "tolflatfitness": self.FLAT_ITERATIONS,
+        }
+        if popsize is not None:
+            options["popsize"] = popsize
+        self.es = cma.CMAEvolutionStrategy(u0, sigma0, options)
+        super().__init__(b, generation_size=self.es.popsize, patience=patience,
+                         max_evaluations=max_evaluations, target=target)
+        self._u: list[np.ndarray] | None = None
+
+    @staticmethod
+    def _checked_x0(x0: Any, b: np.ndarray) -> np.ndarray:
+        x = np.asarray(x0, dtype=float)
+        if x.shape != (b.shape[0],) or not np.all((b[:, 0] <= x) & (x <= b[:, 1])):
+            raise ValueError(f"x0 must be a vector of {b.shape[0]} values within the bounds, got {x0!r}")
+        return x
+
+    def _ask(self) -> np.ndarray:
+        self._u = self.es.ask()
+        lo, hi = self.bounds[:, 0], self.bounds[:, 1]
+        return lo + np.clip(np.array(self._u), 0.0, 1.0) * (hi - lo)
+
+    def _tell(self, f: np.ndarray) -> None:
+        # pycma ranks the values; a value beyond every finite one stands in for a failed rollout.
+        finite = f[np.isfinite(f)]
+        worst = (np.max(np.abs(finite)) * 10.0 + 1.0) if finite.size else 1.0
+        self.es.tell(self._u, np.where(np.isfinite(f), f, worst).tolist())
+
+    def _converged(self) -> bool:
+        return bool(self.es.stop())
+
+
+OPTIMIZERS: dict[str, Callable[..., Optimizer]] = {"ga": SteadyStateGA, "cmaes": CMAES}
+
+
+def make_optimizer(name: str, bounds: Any, seed: int | None = None, **options: Any) -> Optimizer:
+    """Builds the optimizer registered as `name` ("ga" or "cmaes") with its keyword options."""
+    try:
+        cls = OPTIMIZERS[name]
+    except KeyError:
+        raise ValueError(f"unknown optimizer {name!r}; choose one of {sorted(OPTIMIZERS)}") from None
+    try:
+        return cls(bounds, seed, **options)
+    except TypeError as e:
+        raise ValueError(f"bad options for optimizer {name!r}: {e}") from None
