@@ -7,6 +7,7 @@ configuration files.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 
@@ -27,16 +28,35 @@ class Drive:
     reverse: bool = False
     peak_current: float = 10.0         # A, iPOS current scaling
     torque_constant: float = 0.0706    # k, N·m/A at the motor
+    sampling_period: float = 0.001     # s, the drive's velocity/acceleration time unit
+    absolute_encoder_id: int | None = None   # CAN id of the CUI absolute encoder, if any
+
+
+@dataclass(frozen=True)
+class Inertial:
+    """A rigid body's mass properties in its own link frame (URDF <inertial>).
+
+    `com` is the centre of mass in the link frame; `inertia` is the 3×3 tensor about the
+    centre of mass, in the link frame's axes.
+    """
+    mass: float = 0.0
+    com: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    inertia: np.ndarray = field(default_factory=lambda: np.zeros((3, 3)))
 
 
 @dataclass(frozen=True)
 class DHLink:
-    """Standard DH row as KDL's Frame::DH(A, alpha, D, theta): theta = q + offset (degrees)."""
+    """Standard DH row as KDL's Frame::DH(A, alpha, D, theta): theta = q + offset (degrees).
+
+    `mass` is the DH table's point mass (what TEO's KDL controller uses for gravity);
+    `inertial` is the full body carried by this joint, for simulation.
+    """
     offset: float
     d: float
     a: float
     alpha: float
     mass: float = 0.0
+    inertial: Inertial = field(default_factory=Inertial)
 
 
 @dataclass(frozen=True)
@@ -60,6 +80,8 @@ class Part:
     base: np.ndarray             # 4×4 H0: root → first joint frame
     links: tuple[DHLink, ...]
     tool: np.ndarray             # 4×4 HN: last link → tool point
+    parent: str = ""             # body the chain hangs from (its URDF parent link)
+    link_radius: float = 0.04    # m, radius of the generated link cylinders
 
     @property
     def dof(self) -> int:
@@ -73,12 +95,60 @@ class Part:
     def upper(self) -> np.ndarray:
         return np.array([j.upper for j in self.joints])
 
+    @property
+    def joint_names(self) -> tuple[str, ...]:
+        return tuple(j.name for j in self.joints)
+
+    @property
+    def tool_link(self) -> str:
+        """Name of the URDF link at the tool point, e.g. `leftArmTool`."""
+        return f"{self.name}Tool"
+
+    def clip(self, q_deg: np.ndarray) -> np.ndarray:
+        """Clamps joint values (…, dof) into the soft limits."""
+        return np.clip(q_deg, self.lower, self.upper)
+
+
+@dataclass(frozen=True)
+class Shape:
+    """A primitive used as both visual and collision geometry, posed in its link frame."""
+    kind: str                    # "box" (size = sx sy sz), "cylinder" (radius, length along z), "sphere" (radius)
+    size: tuple[float, ...]
+    pose: np.ndarray = field(default_factory=lambda: np.eye(4))
+
+
+@dataclass(frozen=True)
+class Body:
+    """A link welded to its parent (trunk, head, a camera frame): fixed geometry and mass."""
+    name: str
+    parent: str | None           # None for the root body
+    pose: np.ndarray             # 4×4 pose in the root frame
+    inertial: Inertial = field(default_factory=Inertial)
+    shapes: tuple[Shape, ...] = ()
+
 
 @dataclass(frozen=True)
 class Robot:
     name: str
     parts: dict[str, Part]
     description: str = ""
+    bodies: tuple[Body, ...] = ()          # bodies[0] is the root
+    source: Path | None = None             # the robot.yaml it was read from
+
+    @property
+    def root(self) -> str:
+        return self.bodies[0].name if self.bodies else "base"
+
+    @property
+    def urdf_path(self) -> Path | None:
+        """Where the generated URDF lives beside robot.yaml (`<name>.urdf`)."""
+        return self.source.parent / f"{self.name}.urdf" if self.source else None
+
+    def body(self, name: str) -> Body:
+        for b in self.bodies:
+            if b.name == name:
+                return b
+        raise KeyError(f"robot {self.name!r} has no body {name!r}; bodies: {[b.name for b in self.bodies]}")
 
     def part(self, name: str) -> Part:
         try:
