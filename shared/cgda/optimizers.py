@@ -66,6 +66,7 @@ class Optimizer(ABC):
         self.evaluations = 0
         self.generations = 0
         self.stalled = 0                        # whole generations without improvement
+        self._in_generation = 0                 # evaluations into the current generation
         self.history: list[tuple[int, float]] = []   # (evaluations, best f) after each tell
         self._best: Best | None = None
         self._best_at_generation = np.inf
@@ -105,9 +106,10 @@ class Optimizer(ABC):
         i = int(np.argmin(f))
         if self._best is None or f[i] < self._best.f:
             self._best = Best(X[i].copy(), float(f[i]))
-        before = self.evaluations // self.generation_size
         self.evaluations += X.shape[0]
-        for _ in range(self.evaluations // self.generation_size - before):
+        self._in_generation += X.shape[0]
+        while self._in_generation >= self.generation_size:
+            self._in_generation -= self.generation_size
             self.generations += 1
             self.stalled = 0 if self._best.f < self._best_at_generation else self.stalled + 1
             self._best_at_generation = self._best.f
@@ -219,34 +221,42 @@ class CMAES(Optimizer):
     """pycma's CMA-ES on the bounds mapped to [0, 1]^dim (`sigma0` is a fraction of each range).
 
     The sampler draws from its own seeded generator (pycma's `randn` option) instead of the global
-    numpy state, so interleaved runs stay repeatable. pycma's own stop tests (tolfun, tolx,
-    tolstagnation, …) end the run; `patience` defaults to off because λ is small (7 at 3-D), so
-    "10 generations" would be only 70 evaluations and cut off runs that pycma still improves.
-    The flat-fitness test allows `FLAT_ITERATIONS` iterations, since discrete features (e.g.
-    % painted) give flat populations until the first hit.
+    numpy state, so interleaved runs stay repeatable. When pycma's own stop tests fire (tolx,
+    tolstagnation, flat fitness, …) before the target, it restarts from a new random point with
+    twice the population, up to `restarts` times (IPOP, as `cma.fmin(restarts=, incpopsize=2)`).
+    `patience` defaults to off because λ is small (7 at 3-D): "10 generations" would be only 70
+    evaluations. Discrete features (e.g. % painted) give flat populations until the first hit,
+    which pycma's tolfun/tolfunhist would take for convergence; they are off, and flat fitness
+    is allowed for `FLAT_ITERATIONS` iterations.
     """
 
     FLAT_ITERATIONS = 10
 
     def __init__(self, bounds: Any, seed: int | None = None, *, sigma0: float = 0.3,
-                 popsize: int | None = None, x0: Any = None, patience: int | None = None,
+                 popsize: int | None = None, x0: Any = None, restarts: int = 3, patience: int | None = None,
                  max_evaluations: int | None = None, target: float | None = None) -> None:
         b = as_bounds(bounds)
         if not 0.0 < sigma0 <= 1.0:
             raise ValueError(f"sigma0 is a fraction of the range and must be in (0, 1], got {sigma0}")
-        rng = np.random.default_rng(seed)
-        lo, hi = b[:, 0], b[:, 1]
-        u0 = rng.uniform(size=b.shape[0]) if x0 is None else (self._checked_x0(x0, b) - lo) / (hi - lo)
-        options: dict[str, Any] = {
-            "bounds": [0.0, 1.0], "seed": np.nan, "verbose": -9, "verb_log": 0, "verb_disp": 0,
-            "randn": lambda lam, n: rng.standard_normal((lam, n)), "tolflatfitness": self.FLAT_ITERATIONS,
-        }
-        if popsize is not None:
-            options["popsize"] = popsize
-        self.es = cma.CMAEvolutionStrategy(u0, sigma0, options)
+        if restarts < 0:
+            raise ValueError(f"restarts must be >= 0, got {restarts}")
+        self.rng = np.random.default_rng(seed)
+        self.sigma0, self.restarts_left = sigma0, restarts
+        u0 = None if x0 is None else (self._checked_x0(x0, b) - b[:, 0]) / (b[:, 1] - b[:, 0])
+        self.es = self._strategy(b.shape[0], u0, popsize)
         super().__init__(b, generation_size=self.es.popsize, patience=patience,
                          max_evaluations=max_evaluations, target=target)
         self._u: list[np.ndarray] | None = None
+
+    def _strategy(self, dim: int, u0: np.ndarray | None, popsize: int | None) -> cma.CMAEvolutionStrategy:
+        options: dict[str, Any] = {
+            "bounds": [0.0, 1.0], "seed": np.nan, "verbose": -9, "verb_log": 0, "verb_disp": 0,
+            "randn": lambda lam, n: self.rng.standard_normal((lam, n)),
+            "tolflatfitness": self.FLAT_ITERATIONS, "tolfun": 0.0, "tolfunhist": 0.0,
+        }
+        if popsize is not None:
+            options["popsize"] = popsize
+        return cma.CMAEvolutionStrategy(self.rng.uniform(size=dim) if u0 is None else u0, self.sigma0, options)
 
     @staticmethod
     def _checked_x0(x0: Any, b: np.ndarray) -> np.ndarray:
@@ -267,7 +277,14 @@ class CMAES(Optimizer):
         self.es.tell(self._u, np.where(np.isfinite(f), f, worst).tolist())
 
     def _converged(self) -> bool:
-        return bool(self.es.stop())
+        if not self.es.stop():
+            return False
+        if self.restarts_left == 0:
+            return True
+        self.restarts_left -= 1
+        self.es = self._strategy(self.dim, None, 2 * self.es.popsize)
+        self.generation_size = self.es.popsize
+        return False
 
 
 OPTIMIZERS: dict[str, Callable[..., Optimizer]] = {"ga": SteadyStateGA, "cmaes": CMAES}

@@ -61,9 +61,10 @@ def circle() -> np.ndarray:
 
 @pytest.fixture
 def wall(arm: PlanarArm) -> PaintWall:
-    """Four squares in a row above the arm, painted left to right in the demonstration."""
-    centres = np.array([[-300.0, 600.0], [-100.0, 650.0], [100.0, 650.0], [300.0, 600.0]])
-    return PaintWall(arm, centres, radius_mm=90.0, home=np.array([90.0, 0.0, 0.0]))
+    """Six squares on an arc round the arm, starting with the hand straight up."""
+    centres = np.array([[-400.0, 500.0], [-200.0, 600.0], [0.0, 650.0], [200.0, 600.0], [400.0, 500.0],
+                        [500.0, 300.0]])
+    return PaintWall(arm, centres, radius_mm=50.0, home=np.array([90.0, 0.0, 0.0]))
 
 
 @pytest.fixture
