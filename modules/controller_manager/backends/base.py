@@ -1,0 +1,160 @@
+"""The one small interface every hardware back end offers, in joint units (deg, deg/s, N·m).
+
+Like python-can's `BusABC`: the control board talks to `Backend` only, and `make_backend(kind)`
+picks the implementation (`sim`, `can`), so the same board runs on the simulator and the robot.
+Conversion to drive units lives inside each back end. Every back end refuses (raises) commands
+outside a joint's limits or addressed to a faulted joint, so nothing out of range reaches a motor
+even if a caller forgets to check.
+"""
+from __future__ import annotations
+
+import enum
+import importlib
+from abc import ABC, abstractmethod
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from shared.robot.model import Joint
+
+
+class Mode(str, enum.Enum):
+    """Control modes of TEO's control boards (YARP vocab names)."""
+    POS = "pos"     # point-to-point with reference speed and acceleration
+    VEL = "vel"     # velocity (deg/s)
+    POSD = "posd"   # streamed positions (deg)
+    TORQ = "torq"   # joint torque (N·m)
+    IDL = "idl"     # idle: no control action
+
+
+class BackendError(RuntimeError):
+    """A command the hardware cannot or must not execute; the message names joint and reason."""
+
+
+class LimitError(BackendError):
+    """A value outside a joint's position or velocity limits (refused, never clamped)."""
+
+
+class FaultError(BackendError):
+    """A command addressed to a faulted joint (drive fault, lost heartbeat)."""
+
+
+@dataclass
+class JointReading:
+    """One snapshot of a part: positions (deg), velocities (deg/s), torques (N·m), modes, time (s)."""
+    position: np.ndarray
+    velocity: np.ndarray
+    torque: np.ndarray
+    modes: list[Mode]
+    stamp: float
+    faults: dict[int, str] = field(default_factory=dict)
+
+
+class Backend(ABC):
+    """Hardware of one part (e.g. leftArm). Open once, then read/write from one control thread."""
+
+    kind: str = ""
+
+    def __init__(self, joints: Sequence[Joint]) -> None:
+        if not joints:
+            raise ValueError("a back end needs at least one joint")
+        self.joints = tuple(joints)
+        self.lower = np.array([j.lower for j in self.joints], dtype=float)
+        self.upper = np.array([j.upper for j in self.joints], dtype=float)
+        self.max_velocity = np.array([j.max_velocity for j in self.joints], dtype=float)
+
+    @property
+    def dof(self) -> int:
+        return len(self.joints)
+
+    @abstractmethod
+    def open(self) -> None:
+        """Connect and bring the hardware to a commandable state (raises BackendError)."""
+
+    @abstractmethod
+    def read(self) -> JointReading:
+        """Latest state of every joint."""
+
+    @abstractmethod
+    def set_mode(self, j: int, mode: Mode) -> None:
+        """Switch joint `j` to `mode`."""
+
+    @abstractmethod
+    def _write(self, mode: Mode, values: np.ndarray, joints: list[int]) -> None:
+        """Send already validated references (joint units) for `joints` in `mode`."""
+
+    @abstractmethod
+    def set_ref_speed(self, j: int, speed: float) -> None:
+        """Profile speed (deg/s) for `pos` moves of joint `j`."""
+
+    @abstractmethod
+    def set_ref_acceleration(self, j: int, acceleration: float) -> None:
+        """Profile acceleration (deg/s²) for `pos` moves of joint `j`."""
+
+    @abstractmethod
+    def faults(self) -> dict[int, str]:
+        """Faulted joints and why; commands to them are refused until cleared."""
+
+    @abstractmethod
+    def close(self) -> None:
+        """Leave the hardware safe (drives disabled / idle) and release it."""
+
+    def write(self, mode: Mode, values: Sequence[float] | np.ndarray,
+              joints: Sequence[int] | None = None) -> None:
+        """Validate and send references: positions in deg, velocities in deg/s, torques in N·m."""
+        idx = list(range(self.dof)) if joints is None else [int(j) for j in joints]
+        vals = np.asarray(values, dtype=float).reshape(-1)
+        if len(vals) != len(idx):
+            raise BackendError(f"{len(vals)} values for {len(idx)} joints")
+        for j in idx:
+            if not 0 <= j < self.dof:
+                raise BackendError(f"joint {j} out of range 0..{self.dof - 1}")
+        if not np.all(np.isfinite(vals)):
+            raise LimitError(f"non-finite value in {vals.tolist()}")
+        faulted = self.faults()
+        for j in idx:
+            if j in faulted:
+                raise FaultError(f"joint {j} ({self.joints[j].name}) is faulted: {faulted[j]}")
+        self.check_limits(mode, vals, idx)
+        self._write(Mode(mode), vals, idx)
+
+    def check_limits(self, mode: Mode, values: np.ndarray, joints: list[int]) -> None:
+        """Raise LimitError for a position outside [lower, upper] or a speed above max_velocity."""
+        for v, j in zip(values, joints):
+            joint = self.joints[j]
+            if mode in (Mode.POS, Mode.POSD) and not joint.within(v):
+                raise LimitError(f"joint {j} ({joint.name}): {v:g} deg outside "
+                                 f"[{joint.lower:g}, {joint.upper:g}]")
+            if mode == Mode.VEL and abs(v) > joint.max_velocity:
+                raise LimitError(f"joint {j} ({joint.name}): {v:g} deg/s beyond "
+                                 f"±{joint.max_velocity:g}")
+
+    def __enter__(self) -> Backend:
+        self.open()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+# kind -> "module:Class", imported on first use so `can` needs no Zenoh and `sim` no CAN stack.
+_REGISTRY: dict[str, str] = {
+    "sim": "modules.controller_manager.backends.sim:SimBackend",
+    "can": "modules.controller_manager.backends.can:CanBackend",
+}
+
+
+def register_backend(kind: str, target: str) -> None:
+    """Make `make_backend(kind)` build `target` ("package.module:Class")."""
+    _REGISTRY[kind] = target
+
+
+def make_backend(kind: str, joints: Sequence[Joint], **cfg: Any) -> Backend:
+    """Build a back end of `kind` for `joints`, passing `cfg` (from the app/config file)."""
+    try:
+        module, cls = _REGISTRY[kind].split(":")
+    except KeyError:
+        raise ValueError(f"unknown back end {kind!r}; known: {sorted(_REGISTRY)}") from None
+    return getattr(importlib.import_module(module), cls)(joints, **cfg)

@@ -1,0 +1,325 @@
+"""CAN back end: CiA 402 Technosoft iPOS drives over python-can + canopen, as TEO runs them.
+
+Per drive, `open()` runs TEO's initialisation (yarp-devices ICanBusSharerImpl::initialize): SDO
+ping (0x1000, firmware 0x100A, product/serial 0x1018), software limits 0x607D and profile speed
+and acceleration 0x6081/0x6083 from the robot file, TPDO1 = statusword + mode display (on
+change), TPDO3 = position 0x6063 + current 0x6077 on every SYNC, heartbeat producer 0x1017 =
+100 ms, NMT start, then SWITCH ON DISABLED → SWITCHED ON → mode → OPERATION ENABLED.
+
+A control thread sends the streamed setpoints (RPDO3: 0x607A in posd, 0x201C in torq) and then
+SYNC every `sync_period` (20 ms on TEO); it also watches heartbeats. A drive whose heartbeat is
+older than `heartbeat_timeout`, whose statusword says FAULT or that sent an EMCY is faulted:
+reported by `faults()` and refused commands. Frames from the drives with the wrong length are
+dropped and counted in `malformed`.
+"""
+from __future__ import annotations
+
+import logging
+import struct
+import threading
+import time
+from collections import Counter
+from collections.abc import Sequence
+
+import canopen
+import numpy as np
+from canopen.profiles.p402 import State402
+
+from modules.controller_manager import ipos
+from modules.controller_manager.backends.base import Backend, BackendError, JointReading, Mode
+from shared.robot.model import Joint
+
+log = logging.getLogger(__name__)
+
+TPDO1_FORMAT, TPDO3_FORMAT = struct.Struct("<Hb"), struct.Struct("<ih")
+STATE_TIMEOUT = 0.5      # s to reach each CiA 402 state
+
+
+def drive_state(statusword: int) -> str:
+    """CiA 402 state name for a statusword."""
+    for state, (mask, bits) in State402.SW_MASK.items():
+        if statusword & mask == bits:
+            return state
+    return "UNKNOWN"
+
+
+class _Drive:
+    """What the back end knows about one drive: its node, units and latest feedback."""
+
+    def __init__(self, joint: Joint, network: canopen.Network) -> None:
+        if joint.drive is None:
+            raise BackendError(f"joint {joint.name} has no drive in the robot file")
+        self.joint = joint
+        self.units = ipos.DriveUnits(joint.drive)
+        self.id = joint.drive.can_id
+        self.node = canopen.RemoteNode(self.id, ipos.object_dictionary(self.id))
+        network.add_node(self.node)
+        self.mode = Mode.IDL
+        self.statusword = 0
+        self.counts: int | None = None
+        self.current = 0
+        self.stamp = 0.0
+        self.velocity = 0.0          # deg/s, finite difference of TPDO3 samples
+        self.setpoint: int | None = None
+        self.fault: str | None = None
+
+
+class CanBackend(Backend):
+    """One part's iPOS drives on one CAN bus (`interface`/`channel` as python-can takes them)."""
+
+    kind = "can"
+
+    def __init__(self, joints: Sequence[Joint], interface: str = "socketcan", channel: str = "can3",
+                 bitrate: int = 1_000_000, sync_period: float = 0.02, heartbeat_period: float = 0.1,
+                 heartbeat_timeout: float = 0.3, ref_speed: float = 10.0, ref_acceleration: float = 10.0,
+                 initial_mode: str = "pos") -> None:
+        super().__init__(joints)
+        self.interface, self.channel, self.bitrate = interface, channel, bitrate
+        self.sync_period, self.heartbeat_period = sync_period, heartbeat_period
+        self.heartbeat_timeout = heartbeat_timeout
+        self.ref_speed, self.ref_acceleration = ref_speed, ref_acceleration
+        self.initial_mode = Mode(initial_mode)
+        self.network = canopen.Network()
+        self.network.NOTIFIER_CYCLE = 0.05      # bounds how long close() waits for the receive thread
+        self.drives = [_Drive(j, self.network) for j in self.joints]
+        self.malformed: Counter[str] = Counter()
+        self._sdo_lock = threading.Lock()      # one SDO transfer at a time per bus
+        self._state_lock = threading.Lock()
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+
+    # -- set-up -----------------------------------------------------------------------------
+    def open(self) -> None:
+        kwargs = {"bitrate": self.bitrate} if self.interface not in ("virtual", "udp_multicast") else {}
+        self.network.connect(interface=self.interface, channel=self.channel, **kwargs)
+        for drive in self.drives:
+            self._subscribe(drive)
+        self._thread = threading.Thread(target=self._run, name=f"can-sync-{self.channel}", daemon=True)
+        self._thread.start()
+        try:
+            for j in range(self.dof):
+                self._initialize(j)
+            self._wait_feedback()
+        except BaseException:
+            self.close()
+            raise
+
+    def _subscribe(self, drive: _Drive) -> None:
+        def checked(name: str, size: int, handler):  # noqa: ANN001, ANN202 - tiny local adapter
+            def on_frame(can_id: int, data: bytearray, timestamp: float) -> None:
+                if len(data) != size:
+                    self.malformed[name] += 1
+                    if self.malformed[name] in (1, 10, 100, 1000):
+                        log.warning("drive %d: %s with %d bytes (expected %d) ignored; %d so far",
+                                    drive.id, name, len(data), size, self.malformed[name])
+                    return
+                handler(drive, bytes(data), timestamp)
+            return on_frame
+        net = self.network
+        net.subscribe(0x180 + drive.id, checked("TPDO1", TPDO1_FORMAT.size, self._on_status))
+        net.subscribe(0x380 + drive.id, checked("TPDO3", TPDO3_FORMAT.size, self._on_encoder))
+        net.subscribe(0x80 + drive.id, checked("EMCY", 8, self._on_emcy))
+        net.subscribe(0x700 + drive.id, checked("heartbeat", 1, lambda *_: None))
+
+    def _on_status(self, drive: _Drive, data: bytes, timestamp: float) -> None:
+        drive.statusword, _mode = TPDO1_FORMAT.unpack(data)
+        if drive_state(drive.statusword) in ("FAULT", "FAULT REACTION ACTIVE"):
+            self._set_fault(drive, f"drive fault (statusword 0x{drive.statusword:04X})")
+
+    def _on_encoder(self, drive: _Drive, data: bytes, timestamp: float) -> None:
+        counts, current = TPDO3_FORMAT.unpack(data)
+        with self._state_lock:
+            if drive.counts is not None and timestamp > drive.stamp:
+                drive.velocity = drive.units.degrees(counts - drive.counts) / (timestamp - drive.stamp)
+            drive.counts, drive.current, drive.stamp = counts, current, timestamp
+
+    def _on_emcy(self, drive: _Drive, data: bytes, timestamp: float) -> None:
+        code, register = struct.unpack_from("<HB", data)
+        if code:
+            self._set_fault(drive, f"EMCY 0x{code:04X} ({canopen.emcy.EmcyError(code, register, data[3:], timestamp).get_desc()})")
+
+    def _set_fault(self, drive: _Drive, reason: str) -> None:
+        if drive.fault is None:
+            log.error("drive %d (%s) faulted: %s", drive.id, drive.joint.name, reason)
+        drive.fault = drive.fault or reason
+
+    def _sdo(self, drive: _Drive, index: int, value: int | None = None, sub: int | None = None) -> int | str:
+        """Read (value None) or write one object, naming the drive and object on failure."""
+        obj = drive.node.sdo[index] if sub is None else drive.node.sdo[index][sub]
+        try:
+            with self._sdo_lock:
+                if value is None:
+                    return obj.raw
+                obj.raw = value
+                return value
+        except (canopen.SdoCommunicationError, canopen.SdoAbortedError) as exc:
+            where = f"0x{index:04X}" + ("" if sub is None else f":{sub:02X}")
+            raise BackendError(f"drive {drive.id} ({drive.joint.name}) SDO {where}: {exc}") from exc
+
+    def _initialize(self, j: int) -> None:
+        drive, units = self.drives[j], self.drives[j].units
+        self._sdo(drive, 0x1000)                                          # ping
+        firmware = self._sdo(drive, 0x100A)
+        product, serial = self._sdo(drive, 0x1018, sub=2), self._sdo(drive, 0x1018, sub=4)
+        log.info("drive %d (%s): firmware %s, product 0x%X, serial %s", drive.id, drive.joint.name,
+                 firmware, product, serial)
+        lo, hi = units.position_limits(drive.joint.lower, drive.joint.upper)
+        self._sdo(drive, ipos.SOFTWARE_LIMITS, lo, sub=1)
+        self._sdo(drive, ipos.SOFTWARE_LIMITS, hi, sub=2)
+        self._sdo(drive, ipos.MAX_SPEED, abs(units.speed(drive.joint.max_velocity)))
+        self.set_ref_speed(j, self.ref_speed)
+        self.set_ref_acceleration(j, self.ref_acceleration)
+        self._sdo(drive, ipos.INTERPOLATION_PERIOD, int(self.sync_period * 1000), sub=1)
+        self._sdo(drive, ipos.INTERPOLATION_PERIOD, -3, sub=2)
+        with self._sdo_lock:
+            self._configure_tpdo(drive.node.tpdo[1], [ipos.STATUSWORD, ipos.MODES_DISPLAY], 255)
+            self._configure_tpdo(drive.node.tpdo[3], [ipos.POSITION_INTERNAL, ipos.TORQUE_ACTUAL], 1)
+        self._sdo(drive, ipos.HEARTBEAT_TIME, int(self.heartbeat_period * 1000))
+        drive.node.nmt.state = "OPERATIONAL"
+        self._walk(drive, [(State402.CW_SHUTDOWN, "READY TO SWITCH ON"),
+                           (State402.CW_SWITCH_ON, "SWITCHED ON")])
+        self.set_mode(j, self.initial_mode)
+
+    @staticmethod
+    def _configure_tpdo(tpdo: canopen.pdo.PdoMap, objects: list[int], trans_type: int) -> None:
+        tpdo.clear()
+        for index in objects:
+            tpdo.add_variable(index)
+        tpdo.trans_type = trans_type
+        tpdo.cob_id = tpdo.predefined_cob_id
+        tpdo.enabled = True
+        if trans_type >= 254:
+            tpdo.inhibit_time = 300          # 30 ms, in 100 µs
+            tpdo.event_timer = 250
+        try:
+            tpdo.save()
+        except (canopen.SdoCommunicationError, canopen.SdoAbortedError) as exc:
+            raise BackendError(f"drive {tpdo.pdo_node.node.id}: configuring {tpdo.name}: {exc}") from exc
+
+    def _walk(self, drive: _Drive, steps: list[tuple[int, str]]) -> None:
+        """Send controlwords and wait for each expected CiA 402 state (statusword over SDO)."""
+        for word, wanted in steps:
+            self._sdo(drive, ipos.CONTROLWORD, word)
+            deadline = time.monotonic() + STATE_TIMEOUT
+            while (state := drive_state(int(self._sdo(drive, ipos.STATUSWORD)))) != wanted:
+                if time.monotonic() > deadline:
+                    raise BackendError(f"drive {drive.id} ({drive.joint.name}) stayed in {state} "
+                                       f"instead of {wanted} after controlword 0x{word:04X}")
+                time.sleep(0.002)
+
+    def _wait_feedback(self, timeout: float = 1.0) -> None:
+        deadline = time.monotonic() + timeout
+        while missing := [d.id for d in self.drives if d.counts is None]:
+            if time.monotonic() > deadline:
+                raise BackendError(f"no TPDO3 (encoder) from drives {missing} on {self.channel} "
+                                   f"within {timeout:g} s")
+            time.sleep(self.sync_period / 2)
+
+    # -- control ----------------------------------------------------------------------------
+    def set_mode(self, j: int, mode: Mode) -> None:
+        drive, mode = self.drives[j], Mode(mode)
+        if drive.fault:
+            raise BackendError(f"joint {j} ({drive.joint.name}) is faulted: {drive.fault}")
+        drive.setpoint = None
+        if mode == Mode.POSD:
+            self._map_rpdo3(drive, ipos.TARGET_POSITION)
+        elif mode == Mode.TORQ:
+            self._map_rpdo3(drive, ipos.EXTERNAL_REFERENCE)
+            self._sdo(drive, ipos.EXTERNAL_REFERENCE, 0)
+            self._sdo(drive, ipos.EXTERNAL_REFERENCE_TYPE, 1)
+        elif mode == Mode.VEL:
+            self._sdo(drive, ipos.TARGET_VELOCITY, 0)
+        self._sdo(drive, ipos.MODES_OF_OPERATION, ipos.OPMODE[mode.value])
+        if mode == Mode.IDL:
+            self._walk(drive, [(State402.CW_SWITCH_ON, "SWITCHED ON")])
+        elif drive_state(int(self._sdo(drive, ipos.STATUSWORD))) != "OPERATION ENABLED":
+            self._walk(drive, [(State402.CW_OPERATION_ENABLED, "OPERATION ENABLED")])
+        if mode == Mode.POSD and drive.counts is not None:
+            drive.setpoint = drive.counts
+        drive.mode = mode
+
+    def _map_rpdo3(self, drive: _Drive, index: int) -> None:
+        rpdo = drive.node.rpdo[3]
+        with self._sdo_lock:
+            rpdo.clear()
+            rpdo.add_variable(index)
+            rpdo.trans_type = 255
+            rpdo.cob_id = rpdo.predefined_cob_id
+            rpdo.enabled = True
+            try:
+                rpdo.save()
+            except (canopen.SdoCommunicationError, canopen.SdoAbortedError) as exc:
+                raise BackendError(f"drive {drive.id}: mapping RPDO3 to 0x{index:04X}: {exc}") from exc
+
+    def _write(self, mode: Mode, values: np.ndarray, joints: list[int]) -> None:
+        for value, j in zip(values, joints):
+            drive = self.drives[j]
+            if drive.mode != mode:
+                raise BackendError(f"joint {j} ({drive.joint.name}) is in {drive.mode.value}, not {mode.value}")
+            if mode == Mode.POS:
+                self._sdo(drive, ipos.TARGET_POSITION, drive.units.counts(value))
+                self._sdo(drive, ipos.CONTROLWORD, State402.CW_OPERATION_ENABLED | ipos.CW_NEW_SETPOINT
+                          | ipos.CW_CHANGE_IMMEDIATELY)
+                self._sdo(drive, ipos.CONTROLWORD, State402.CW_OPERATION_ENABLED)
+            elif mode == Mode.VEL:
+                self._sdo(drive, ipos.TARGET_VELOCITY, drive.units.speed(value))
+            elif mode == Mode.POSD:
+                drive.setpoint = drive.units.counts(value)
+            elif mode == Mode.TORQ:
+                drive.setpoint = drive.units.current_for_torque(value)
+
+    def set_ref_speed(self, j: int, speed: float) -> None:
+        drive = self.drives[j]
+        self._sdo(drive, ipos.PROFILE_VELOCITY, abs(drive.units.speed(min(abs(speed), drive.joint.max_velocity))))
+
+    def set_ref_acceleration(self, j: int, acceleration: float) -> None:
+        self._sdo(self.drives[j], ipos.PROFILE_ACCELERATION, self.drives[j].units.acceleration(acceleration))
+
+    def read(self) -> JointReading:
+        with self._state_lock:
+            counts = [d.counts or 0 for d in self.drives]
+            return JointReading(
+                position=np.array([d.units.degrees(c) for d, c in zip(self.drives, counts)]),
+                velocity=np.array([d.velocity for d in self.drives]),
+                torque=np.array([d.units.torque(d.current) for d in self.drives]),
+                modes=[d.mode for d in self.drives],
+                stamp=max(d.stamp for d in self.drives),
+                faults=self.faults())
+
+    def faults(self) -> dict[int, str]:
+        return {j: d.fault for j, d in enumerate(self.drives) if d.fault}
+
+    # -- SYNC and monitoring --------------------------------------------------------------------
+    def _run(self) -> None:
+        """Every sync period: streamed setpoints on RPDO3, then SYNC; heartbeat check."""
+        next_tick = time.monotonic()
+        while not self._stop.is_set():
+            for drive in self.drives:
+                if drive.mode in (Mode.POSD, Mode.TORQ) and drive.setpoint is not None and not drive.fault:
+                    self.network.send_message(0x400 + drive.id, struct.pack("<i", drive.setpoint))
+            self.network.sync.transmit()
+            now = time.time()
+            for drive in self.drives:
+                last = drive.node.nmt.timestamp
+                if drive.counts is not None and (last is None or now - last > self.heartbeat_timeout):
+                    self._set_fault(drive, "heartbeat lost" if last else "no heartbeat")
+            next_tick += self.sync_period
+            self._stop.wait(max(0.0, next_tick - time.monotonic()))
+
+    def close(self) -> None:
+        """Quick stop, disable, NMT reset (TEO's finalize), then release the bus."""
+        for drive in self.drives:
+            if drive.fault is None and drive.counts is not None:
+                try:
+                    self._sdo(drive, ipos.CONTROLWORD, State402.CW_QUICK_STOP)
+                    self._sdo(drive, ipos.CONTROLWORD, State402.CW_DISABLE_VOLTAGE)
+                except BackendError as exc:
+                    log.warning("closing: %s", exc)
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join(timeout=1.0)
+            self._thread = None
+        if self.network.bus is not None:
+            for drive in self.drives:
+                drive.node.nmt.state = "RESET"
+            self.network.disconnect()

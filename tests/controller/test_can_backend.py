@@ -1,0 +1,149 @@
+"""CAN back end against emulated iPOS drives on python-can's virtual bus (no Zenoh needed)."""
+from __future__ import annotations
+
+import struct
+import time
+import uuid
+from collections.abc import Iterator
+
+import can
+import pytest
+
+from modules.controller_manager import ipos
+from modules.controller_manager.backends import FaultError, LimitError, Mode, make_backend
+from modules.controller_manager.backends.can import CanBackend
+from modules.controller_manager.emulated_drive import EmulatedDrives
+from shared.robot.model import Drive, Joint
+from tests.support import wait_until
+
+pytestmark = pytest.mark.timeout(30)
+
+# Left-arm joints 0 and 2 of TEO: id 23 has the reverse flag and an HD-100 gearbox.
+JOINTS = (
+    Joint("FrontalLeftShoulder", -96.8, 113.2, 50.0, Drive(21, 4096, 160.0, False, 10.0, 0.0706)),
+    Joint("AxialLeftShoulder", -51.6, 84.1, 50.0, Drive(23, 4096, 100.0, True, 10.0, 0.0533)),
+)
+IDS = [j.drive.can_id for j in JOINTS]
+
+
+@pytest.fixture
+def channel() -> str:
+    return f"cm-{uuid.uuid4().hex[:8]}"
+
+
+@pytest.fixture
+def drives(channel: str) -> Iterator[EmulatedDrives]:
+    with EmulatedDrives(IDS, channel=channel) as emulated:
+        yield emulated
+
+
+@pytest.fixture
+def sniffer(channel: str) -> Iterator[can.BusABC]:
+    bus = can.Bus(interface="virtual", channel=channel)
+    yield bus
+    bus.shutdown()
+
+
+@pytest.fixture
+def backend(drives: EmulatedDrives, channel: str) -> Iterator[CanBackend]:
+    b = make_backend("can", JOINTS, interface="virtual", channel=channel, ref_speed=50.0,
+                     ref_acceleration=1000.0)
+    assert isinstance(b, CanBackend)
+    with b:
+        yield b
+
+
+def frames(bus: can.BusABC, duration: float = 0.3) -> list[can.Message]:
+    """Everything seen on the bus for `duration` seconds (SYNC keeps it busy, so no idle wait)."""
+    out, deadline = [], time.monotonic() + duration
+    while (left := deadline - time.monotonic()) > 0:
+        if (msg := bus.recv(left)) is not None:
+            out.append(msg)
+    return out
+
+
+def sdo_downloads(msgs: list[can.Message], node_id: int, index: int) -> list[bytes]:
+    """Data of expedited SDO downloads to `index` of node `node_id` seen on the bus."""
+    return [bytes(m.data[4:]) for m in msgs
+            if m.arbitration_id == 0x600 + node_id and m.data[0] & 0xE0 == 0x20
+            and struct.unpack_from("<H", m.data, 1)[0] == index]
+
+
+def test_start_up_reaches_operation_enabled(backend: CanBackend, drives: EmulatedDrives) -> None:
+    for node_id in IDS:
+        drive = drives[node_id]
+        assert drive.state == "OPERATION ENABLED"
+        assert drive.node.nmt.state == "OPERATIONAL"
+        assert drive.mode == ipos.OPMODE["pos"]
+    assert backend.faults() == {}
+    # The reversed joint's software limits are swapped into drive counts.
+    units = ipos.DriveUnits(JOINTS[1].drive)
+    lo, hi = drives[23]._get(ipos.SOFTWARE_LIMITS, 1), drives[23]._get(ipos.SOFTWARE_LIMITS, 2)
+    assert (lo, hi) == (units.counts(84.1), units.counts(-51.6))
+
+
+def test_mode_change_writes_6060(backend: CanBackend, drives: EmulatedDrives, sniffer: can.BusABC) -> None:
+    frames(sniffer, 0.05)
+    for mode, code in (("posd", 8), ("torq", -5), ("vel", 3), ("pos", 1)):
+        backend.set_mode(0, Mode(mode))
+        written = sdo_downloads(frames(sniffer, 0.05), 21, ipos.MODES_OF_OPERATION)
+        assert written and struct.unpack_from("<b", written[-1])[0] == code, mode
+        assert drives[21].mode == code
+        assert backend.read().modes[0] == Mode(mode)
+
+
+def test_position_command_gives_encoder_counts_and_degrees(backend: CanBackend, drives: EmulatedDrives) -> None:
+    backend.write(Mode.POS, [10.0, 10.0])
+    expected = {21: round(10.0 * 160 * 4096 / 360), 23: -round(10.0 * 100 * 4096 / 360)}
+    assert wait_until(lambda: all(drives[i].position == expected[i] for i in IDS), 3.0), \
+        [drives[i].position for i in IDS]
+    assert wait_until(lambda: all(abs(p - 10.0) < 1e-3 for p in backend.read().position), 1.0)
+    reading = backend.read()
+    assert reading.position == pytest.approx([10.0, 10.0], abs=1e-3)
+
+
+def test_streamed_positions_and_torque(backend: CanBackend, drives: EmulatedDrives) -> None:
+    backend.set_mode(1, Mode.POSD)
+    backend.write(Mode.POSD, [-5.0], joints=[1])
+    assert wait_until(lambda: abs(backend.read().position[1] + 5.0) < 1e-2, 2.0), backend.read().position
+    assert drives[23].position == ipos.DriveUnits(JOINTS[1].drive).counts(-5.0)
+    backend.set_mode(0, Mode.TORQ)
+    backend.write(Mode.TORQ, [2.0], joints=[0])
+    units = ipos.DriveUnits(JOINTS[0].drive)
+    assert wait_until(lambda: drives[21].current == units.current_for_torque(2.0), 1.0)
+    assert wait_until(lambda: abs(backend.read().torque[0] - 2.0) < 0.01, 1.0), backend.read().torque
+
+
+def test_out_of_limit_command_is_refused_before_the_bus(backend: CanBackend, sniffer: can.BusABC) -> None:
+    frames(sniffer, 0.05)
+    with pytest.raises(LimitError, match="FrontalLeftShoulder"):
+        backend.write(Mode.POS, [200.0], joints=[0])
+    with pytest.raises(LimitError):
+        backend.write(Mode.POS, [float("nan"), 0.0])
+    assert sdo_downloads(frames(sniffer, 0.05), 21, ipos.TARGET_POSITION) == []
+
+
+def test_lost_heartbeat_is_reported_and_commands_refused(backend: CanBackend, drives: EmulatedDrives) -> None:
+    drives[23].stop_heartbeat()
+    assert wait_until(lambda: 1 in backend.faults(), 2.0)
+    assert "heartbeat" in backend.faults()[1]
+    with pytest.raises(FaultError, match="heartbeat"):
+        backend.write(Mode.POS, [1.0], joints=[1])
+    backend.write(Mode.POS, [1.0], joints=[0])        # the healthy drive still obeys
+    assert 0 not in backend.faults()
+
+
+def test_drive_fault_is_reported(backend: CanBackend, drives: EmulatedDrives) -> None:
+    drives[21].inject_fault()
+    assert wait_until(lambda: 0 in backend.faults(), 1.0)
+    with pytest.raises(FaultError):
+        backend.write(Mode.POS, [1.0, 1.0])
+
+
+def test_malformed_frames_are_ignored_and_counted(backend: CanBackend, sniffer: can.BusABC) -> None:
+    before = backend.read().position.copy()
+    sniffer.send(can.Message(arbitration_id=0x380 + 21, data=[1, 2, 3], is_extended_id=False))
+    sniffer.send(can.Message(arbitration_id=0x180 + 23, data=[], is_extended_id=False))
+    assert wait_until(lambda: backend.malformed["TPDO3"] == 1 and backend.malformed["TPDO1"] == 1, 1.0)
+    assert backend.read().position == pytest.approx(before, abs=1e-6)
+    assert backend.faults() == {}
