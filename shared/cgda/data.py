@@ -1,0 +1,466 @@
+"""Demonstration data (thesis ch. 4, 7.1): demonstrations, readers and stream alignment.
+
+A demonstration is a time series of named object features. Files come in three layouts:
+YARP datadumper logs (`id timestamp values…`), the lab's headerless recorder files
+(`t values…`) and CSV with a header. Several streams of one demonstration, each recorded on
+its own clock and rate, are aligned onto common times by `align_streams`.
+
+Bad input raises `DataError` naming the file and line; suspicious but usable data (identical
+demonstrations, streams whose clocks disagree) is reported with a `DataWarning`.
+"""
+from __future__ import annotations
+
+import csv
+import re
+import warnings
+from collections.abc import Iterator, Mapping, Sequence
+from dataclasses import dataclass
+from enum import StrEnum
+from pathlib import Path
+
+import numpy as np
+
+__all__ = [
+    "DataError", "DataWarning", "Feature", "Demonstration", "DemonstrationSet", "FileFormat",
+    "read_yarp", "read_lab", "read_csv", "read_demonstration", "read_demonstrations",
+    "align_streams", "read_stream_folders", "parse_columns",
+]
+
+Column = int | str
+
+
+class DataError(ValueError):
+    """Input data that cannot be used; the message names the file, line or feature."""
+
+
+class DataWarning(UserWarning):
+    """Data that is usable but suspicious (duplicates, disagreeing clocks)."""
+
+
+@dataclass(frozen=True)
+class Feature:
+    """A named object feature; `limits` are the sensor's physical range (eq. 4.4)."""
+
+    name: str
+    unit: str = ""
+    limits: tuple[float, float] | None = None
+
+
+@dataclass(frozen=True, eq=False)
+class Demonstration:
+    """One demonstration: `t` (N,) seconds, `values` (N, M), one `Feature` per column."""
+
+    t: np.ndarray
+    values: np.ndarray
+    features: tuple[Feature, ...]
+    source: str
+
+    def __post_init__(self) -> None:
+        t = np.asarray(self.t, dtype=float)
+        values = np.asarray(self.values, dtype=float)
+        if values.ndim == 1:
+            values = values[:, None]
+        object.__setattr__(self, "t", t)
+        object.__setattr__(self, "values", values)
+        object.__setattr__(self, "features", tuple(self.features))
+        where = self.source
+        if t.ndim != 1 or values.ndim != 2 or len(t) != len(values):
+            raise DataError(f"{where}: times {t.shape} and values {values.shape} do not match")
+        if values.shape[1] != len(self.features):
+            raise DataError(f"{where}: {values.shape[1]} value columns but "
+                            f"{len(self.features)} feature names")
+        if len(t) < 2:
+            raise DataError(f"{where}: {len(t)} sample(s); a demonstration needs at least 2")
+        if len({f.name for f in self.features}) != len(self.features):
+            raise DataError(f"{where}: duplicate feature names {[f.name for f in self.features]}")
+        bad = ~np.isfinite(values)
+        if bad.any() or not np.isfinite(t).all():
+            row = int(np.argmax(bad.any(axis=1) | ~np.isfinite(t)))
+            cols = [self.features[c].name for c in np.flatnonzero(bad[row])] or ["time"]
+            raise DataError(f"{where}: sample {row} has non-finite {', '.join(cols)}")
+        back = np.flatnonzero(np.diff(t) < 0)
+        if back.size:
+            raise DataError(f"{where}: time goes backwards at sample {back[0] + 1} "
+                            f"({t[back[0]]:.6f} -> {t[back[0] + 1]:.6f})")
+        if t[-1] == t[0]:
+            raise DataError(f"{where}: all samples share one timestamp")
+
+    @property
+    def duration(self) -> float:
+        return float(self.t[-1] - self.t[0])
+
+    @property
+    def feature_names(self) -> tuple[str, ...]:
+        return tuple(f.name for f in self.features)
+
+    def normalized_time(self) -> np.ndarray:
+        """Time rescaled to [0, 1] (thesis 5.1.1)."""
+        return (self.t - self.t[0]) / self.duration
+
+    def select(self, names: Sequence[str]) -> Demonstration:
+        """The same demonstration restricted to `names`, in that order."""
+        index = {n: i for i, n in enumerate(self.feature_names)}
+        missing = [n for n in names if n not in index]
+        if missing:
+            raise DataError(f"{self.source}: no feature(s) {missing}; it has {list(index)}")
+        cols = [index[n] for n in names]
+        return Demonstration(self.t, self.values[:, cols], tuple(self.features[c] for c in cols),
+                             self.source)
+
+
+class DemonstrationSet(Sequence[Demonstration]):
+    """Demonstrations of one action sharing one feature list (names, units, limits)."""
+
+    def __init__(self, demonstrations: Sequence[Demonstration]) -> None:
+        self._demos = tuple(demonstrations)
+        if not self._demos:
+            raise DataError("no demonstrations given")
+        first = self._demos[0]
+        for demo in self._demos[1:]:
+            if demo.feature_names != first.feature_names:
+                raise DataError(f"{demo.source}: features {list(demo.feature_names)} differ from "
+                                f"{list(first.feature_names)} of {first.source}")
+        _warn_identical([d.source for d in self._demos], [(d.t, d.values) for d in self._demos],
+                        "demonstrations")
+
+    def __len__(self) -> int:
+        return len(self._demos)
+
+    def __getitem__(self, i):  # type: ignore[override]
+        if isinstance(i, slice):
+            return DemonstrationSet(self._demos[i])
+        return self._demos[i]
+
+    def __iter__(self) -> Iterator[Demonstration]:
+        return iter(self._demos)
+
+    @property
+    def features(self) -> tuple[Feature, ...]:
+        return self._demos[0].features
+
+    @property
+    def feature_names(self) -> tuple[str, ...]:
+        return self._demos[0].feature_names
+
+    @property
+    def sources(self) -> tuple[str, ...]:
+        return tuple(d.source for d in self._demos)
+
+    @property
+    def durations(self) -> np.ndarray:
+        return np.array([d.duration for d in self._demos])
+
+    def require(self, count: int, what: str) -> None:
+        """Raises a `DataError` naming the files when fewer than `count` demonstrations."""
+        if len(self) < count:
+            raise DataError(f"{what} needs at least {count} demonstrations; got {len(self)} "
+                            f"({', '.join(self.sources)})")
+
+    def subset(self, indices: Sequence[int]) -> DemonstrationSet:
+        return DemonstrationSet([self._demos[i] for i in indices])
+
+    def select_features(self, names: Sequence[str]) -> DemonstrationSet:
+        return DemonstrationSet([d.select(names) for d in self._demos])
+
+
+def _warn_identical(labels: Sequence[str], arrays: Sequence[tuple[np.ndarray, ...]],
+                    what: str) -> None:
+    for i in range(len(arrays)):
+        for j in range(i + 1, len(arrays)):
+            if all(a.shape == b.shape and np.array_equal(a, b)
+                   for a, b in zip(arrays[i], arrays[j])):
+                warnings.warn(f"{what} {labels[i]} and {labels[j]} are identical; one of them is "
+                              f"probably a copy of the other", DataWarning, stacklevel=3)
+
+
+# ----------------------------------------------------------------------------------- readers
+
+class FileFormat(StrEnum):
+    """On-disk layouts; AUTO picks CSV for a header line, YARP for an integer id column."""
+
+    AUTO = "auto"
+    YARP = "yarp"
+    LAB = "lab"
+    CSV = "csv"
+
+
+def parse_columns(text: str | None) -> list[Column] | None:
+    """`"0,2,x1"` -> `[0, 2, "x1"]` (digits are indices, anything else a name)."""
+    if not text:
+        return None
+    items = [c.strip() for c in text.split(",") if c.strip()]
+    return [int(c) if c.isdigit() else c for c in items]
+
+
+def _read_numeric_rows(path: Path) -> np.ndarray:
+    """Whitespace-separated numbers, one sample a line; errors name the line."""
+    rows: list[list[float]] = []
+    first_line = 0
+    with path.open() as f:
+        for lineno, line in enumerate(f, 1):
+            tokens = line.split()
+            if not tokens or tokens[0].startswith("#"):
+                continue
+            try:
+                row = [float(tok) for tok in tokens]
+            except ValueError:
+                bad = next(tok for tok in tokens if not _is_float(tok))
+                raise DataError(f"{path}:{lineno}: {bad!r} is not a number") from None
+            if rows and len(row) != len(rows[0]):
+                raise DataError(f"{path}:{lineno}: {len(row)} columns, but line {first_line} "
+                                f"has {len(rows[0])}")
+            if not all(np.isfinite(row)):
+                col = next(c for c, v in enumerate(row) if not np.isfinite(v))
+                raise DataError(f"{path}:{lineno}: column {col} is {tokens[col]}")
+            if not rows:
+                first_line = lineno
+            rows.append(row)
+    if not rows:
+        raise DataError(f"{path}: empty file (no samples)")
+    return np.array(rows)
+
+
+def _is_float(tok: str) -> bool:
+    try:
+        float(tok)
+    except ValueError:
+        return False
+    return True
+
+
+def _pick(path: Path, names: Sequence[str], columns: Sequence[Column] | None) -> list[int]:
+    """Indices of `columns` (index or name) among `names`; all of them when None."""
+    if columns is None:
+        return list(range(len(names)))
+    picked = []
+    for c in columns:
+        if isinstance(c, int):
+            if not 0 <= c < len(names):
+                raise DataError(f"{path}: column {c} out of range; it has {len(names)} value "
+                                f"columns (0..{len(names) - 1})")
+            picked.append(c)
+        elif c in names:
+            picked.append(names.index(c))
+        else:
+            raise DataError(f"{path}: no column named {c!r}; columns are {list(names)}")
+    return picked
+
+
+def _headerless(path: Path, skip: int, columns: Sequence[Column] | None,
+                units: Mapping[str, str] | None) -> Demonstration:
+    rows = _read_numeric_rows(path)
+    if rows.shape[1] <= skip:
+        raise DataError(f"{path}: {rows.shape[1]} column(s); expected {skip} leading column(s) "
+                        f"and at least one value")
+    names = [f"col{i}" for i in range(rows.shape[1] - skip)]
+    cols = _pick(path, names, columns)
+    units = units or {}
+    features = tuple(Feature(names[c], units.get(names[c], "")) for c in cols)
+    return Demonstration(rows[:, skip - 1], rows[:, [skip + c for c in cols]], features, str(path))
+
+
+def read_yarp(path: str | Path, columns: Sequence[Column] | None = None,
+              units: Mapping[str, str] | None = None) -> Demonstration:
+    """A YARP datadumper log `id timestamp values…`; value column 0 follows the timestamp.
+
+    Headerless columns are named `col0, col1, …` by their value index.
+    """
+    return _headerless(Path(path), 2, columns, units)
+
+
+def read_lab(path: str | Path, columns: Sequence[Column] | None = None,
+             units: Mapping[str, str] | None = None) -> Demonstration:
+    """The lab recorder's headerless `t values…` file; value column 0 follows the time."""
+    return _headerless(Path(path), 1, columns, units)
+
+
+_UNIT = re.compile(r"^(?P<name>.*?)\s*\[(?P<unit>[^\]]*)\]\s*$")
+
+
+def read_csv(path: str | Path, columns: Sequence[Column] | None = None) -> Demonstration:
+    """CSV with a header; the first column is time in seconds. `name [unit]` sets a unit."""
+    path = Path(path)
+    with path.open(newline="") as f:
+        lines = [(n, row) for n, row in enumerate(csv.reader(f), 1) if any(c.strip() for c in row)]
+    if not lines:
+        raise DataError(f"{path}: empty file (no header)")
+    (_, header), body = lines[0], lines[1:]
+    if len(header) < 2:
+        raise DataError(f"{path}:1: header {header} needs a time column and a value column")
+    if not body:
+        raise DataError(f"{path}: header only, no samples")
+    names, units = [], []
+    for h in header[1:]:
+        m = _UNIT.match(h.strip())
+        names.append(m["name"] if m else h.strip())
+        units.append(m["unit"] if m else "")
+    rows = []
+    for lineno, row in body:
+        if len(row) != len(header):
+            raise DataError(f"{path}:{lineno}: {len(row)} fields, header has {len(header)}")
+        try:
+            values = [float(c) for c in row]
+        except ValueError:
+            bad = next(c for c in row if not _is_float(c))
+            raise DataError(f"{path}:{lineno}: {bad!r} is not a number") from None
+        bad_cols = [header[c] for c, v in enumerate(values) if not np.isfinite(v)]
+        if bad_cols:
+            raise DataError(f"{path}:{lineno}: {', '.join(bad_cols)} not finite")
+        rows.append(values)
+    data = np.array(rows)
+    cols = _pick(path, names, columns)
+    features = tuple(Feature(names[c], units[c]) for c in cols)
+    return Demonstration(data[:, 0], data[:, [1 + c for c in cols]], features, str(path))
+
+
+def _detect(path: Path) -> FileFormat:
+    """CSV if the first data line is not numeric; YARP if its first field is an integer id."""
+    with path.open() as f:
+        first = next((line for line in f if line.strip() and not line.startswith("#")), "")
+    if not first:
+        raise DataError(f"{path}: empty file (no samples)")
+    tokens = first.replace(",", " ").split()
+    if "," in first or not all(_is_float(t) for t in tokens):
+        return FileFormat.CSV
+    return FileFormat.YARP if float(tokens[0]).is_integer() and len(tokens) >= 3 else FileFormat.LAB
+
+
+def read_demonstration(path: str | Path, format: FileFormat | str = FileFormat.AUTO,
+                       columns: Sequence[Column] | None = None) -> Demonstration:
+    """Reads one demonstration file in `format` (see `FileFormat`)."""
+    path = Path(path)
+    if not path.is_file():
+        raise DataError(f"{path}: no such file")
+    fmt = FileFormat(format)
+    if fmt is FileFormat.AUTO:
+        fmt = _detect(path)
+    reader = {FileFormat.YARP: read_yarp, FileFormat.LAB: read_lab, FileFormat.CSV: read_csv}[fmt]
+    return reader(path, columns)
+
+
+def read_demonstrations(paths: Sequence[str | Path], format: FileFormat | str = FileFormat.AUTO,
+                        columns: Sequence[Column] | None = None,
+                        limits: Mapping[str, tuple[float, float]] | None = None
+                        ) -> DemonstrationSet:
+    """One demonstration per file; `limits` attaches physical limits to features by name."""
+    demos = [read_demonstration(p, format, columns) for p in paths]
+    if limits:
+        demos = [with_limits(d, limits) for d in demos]
+    return DemonstrationSet(demos)
+
+
+def with_limits(demo: Demonstration, limits: Mapping[str, tuple[float, float]]) -> Demonstration:
+    """`demo` with physical limits set on the named features."""
+    unknown = set(limits) - set(demo.feature_names)
+    if unknown:
+        raise DataError(f"{demo.source}: limits given for unknown feature(s) {sorted(unknown)}")
+    features = tuple(Feature(f.name, f.unit, tuple(map(float, limits[f.name])))
+                     if f.name in limits else f for f in demo.features)
+    return Demonstration(demo.t, demo.values, features, demo.source)
+
+
+# --------------------------------------------------------------------------------- alignment
+
+@dataclass(frozen=True)
+class AlignmentTolerance:
+    """When to warn: stream starts further apart than `start_s`, durations off by `duration`."""
+
+    start_s: float = 1.0
+    duration: float = 0.05
+
+
+def align_streams(streams: Mapping[str, Demonstration], period: float | None = None,
+                  source: str = "", tolerance: AlignmentTolerance = AlignmentTolerance()
+                  ) -> Demonstration:
+    """Several streams of one demonstration on common times.
+
+    Each stream keeps its own clock: it is rebased to its own first sample (recorders on
+    different hosts disagree by minutes), then linearly interpolated onto a grid from 0 to
+    the shortest stream's duration with `period` (default: the coarsest stream's median
+    sample period). Features are named `<stream>/<feature>`. Disagreeing starts or
+    durations are reported as a `DataWarning`.
+    """
+    if not streams:
+        raise DataError(f"{source}: no streams to align")
+    names = list(streams)
+    starts = {n: float(s.t[0]) for n, s in streams.items()}
+    durations = {n: s.duration for n, s in streams.items()}
+    median_start = float(np.median(list(starts.values())))
+    median_duration = float(np.median(list(durations.values())))
+    for n in names:
+        offset = starts[n] - median_start
+        if abs(offset) > tolerance.start_s:
+            warnings.warn(f"{source}: stream {n} starts {offset:+.1f} s from the others' clock "
+                          f"({streams[n].source}); aligned on its own first sample",
+                          DataWarning, stacklevel=2)
+        if abs(durations[n] - median_duration) > tolerance.duration * median_duration:
+            warnings.warn(f"{source}: stream {n} lasts {durations[n]:.1f} s but the others "
+                          f"{median_duration:.1f} s ({streams[n].source}); aligned onto the "
+                          f"common {min(durations.values()):.1f} s", DataWarning, stacklevel=2)
+    if period is None:
+        period = max(float(np.median(np.diff(s.t))) for s in streams.values())
+    if not period > 0:
+        raise DataError(f"{source}: alignment period must be > 0, got {period}")
+    end = min(durations.values())
+    grid = np.arange(0.0, end + period * 1e-9, period)
+    columns, features = [], []
+    for n in names:
+        s = streams[n]
+        t = s.t - s.t[0]
+        keep = np.concatenate(([True], np.diff(t) > 0))  # np.interp needs increasing times
+        for c, f in enumerate(s.features):
+            columns.append(np.interp(grid, t[keep], s.values[keep, c]))
+            features.append(Feature(f"{n}/{f.name}", f.unit, f.limits))
+    return Demonstration(grid, np.column_stack(columns), tuple(features), source)
+
+
+def read_stream_folders(action_dir: str | Path, pattern: str = "data-*.log",
+                        format: FileFormat | str = FileFormat.YARP,
+                        names: Mapping[str, Sequence[str]] | None = None,
+                        units: Mapping[str, Sequence[str]] | None = None,
+                        period: float | None = None) -> DemonstrationSet:
+    """A folder per stream (e.g. `jr3/`, `teo/leftArm/`), one file per demonstration.
+
+    Files of one demonstration share their name (`data-1.log` in every stream folder).
+    `names`/`units` give per stream the names/units of its value columns. Identical files
+    within a stream are reported as a `DataWarning`.
+    """
+    root = Path(action_dir)
+    files = sorted(root.rglob(pattern))
+    if not files:
+        raise DataError(f"{root}: no files matching {pattern!r}")
+    by_stream: dict[str, dict[str, Path]] = {}
+    for f in files:
+        by_stream.setdefault(f.parent.relative_to(root).as_posix(), {})[f.name] = f
+    demo_names = sorted(set().union(*(s.keys() for s in by_stream.values())), key=_natural)
+    for stream, found in by_stream.items():
+        missing = [d for d in demo_names if d not in found]
+        if missing:
+            raise DataError(f"{root / stream}: missing {missing} present in other streams")
+    loaded: dict[str, dict[str, Demonstration]] = {}
+    for stream, found in by_stream.items():
+        loaded[stream] = {d: _named(read_demonstration(found[d], format), stream, names, units)
+                          for d in demo_names}
+        _warn_identical([found[d].as_posix() for d in demo_names],
+                        [(loaded[stream][d].t, loaded[stream][d].values) for d in demo_names],
+                        f"stream {stream}: files")
+    demos = [align_streams({s: loaded[s][d] for s in by_stream}, period,
+                           source=f"{root.as_posix()}/*/{d}") for d in demo_names]
+    return DemonstrationSet(demos)
+
+
+def _named(demo: Demonstration, stream: str, names: Mapping[str, Sequence[str]] | None,
+           units: Mapping[str, Sequence[str]] | None) -> Demonstration:
+    given = (names or {}).get(stream)
+    if given is None:
+        return demo
+    if len(given) != len(demo.features):
+        raise DataError(f"{demo.source}: {len(demo.features)} value columns but {len(given)} "
+                        f"names given for stream {stream}: {list(given)}")
+    unit_list = (units or {}).get(stream) or [""] * len(given)
+    features = tuple(Feature(n, u) for n, u in zip(given, unit_list, strict=True))
+    return Demonstration(demo.t, demo.values, features, demo.source)
+
+
+def _natural(name: str) -> list[int | str]:
+    return [int(p) if p.isdigit() else p for p in re.split(r"(\d+)", name)]
