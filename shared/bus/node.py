@@ -80,12 +80,18 @@ class Publisher(Generic[T]):
         return bool(self._pub.matching_status.matching)
 
     def wait_matching(self, timeout: float) -> bool:
-        deadline = time.monotonic() + timeout
-        while not self.matching:
-            if time.monotonic() > deadline:
-                return False
-            time.sleep(0.002)
-        return True
+        return _wait_matching(self._pub, timeout)
+
+
+def _wait_matching(entity: Any, timeout: float) -> bool:
+    """Waits until a publisher or querier has a counterpart; a fresh session learns of remote
+    declarations a few ms after it opens, so the first call must not be sent into the void."""
+    deadline = time.monotonic() + timeout
+    while not entity.matching_status.matching:
+        if time.monotonic() > deadline:
+            return False
+        time.sleep(0.002)
+    return True
 
 
 class Subscriber(Generic[T]):
@@ -102,6 +108,7 @@ class Subscriber(Generic[T]):
         self.received = 0
         self._encoding = encoding_of(cls)
         self._buffer: deque[Received[T]] = deque(maxlen=depth)
+        self._last: T | None = None
         self._ready = threading.Condition()
         self._closed = False
         self._warn = BurstLog(node.log)
@@ -128,6 +135,7 @@ class Subscriber(Generic[T]):
         item = Received(key, msg, Header.unpack(sample.attachment.to_bytes() if sample.attachment else None))
         with self._ready:
             self.received += 1
+            self._last = msg
             self._buffer.append(item)
             if self._on_message is not None:
                 self._callback_queue.append(msg)
@@ -152,9 +160,8 @@ class Subscriber(Generic[T]):
             self._ready.notify_all()
 
     def latest(self) -> T | None:
-        """The newest message, left in the buffer."""
-        with self._ready:
-            return self._buffer[-1].msg if self._buffer else None
+        """The newest message received so far, whether or not it was read with recv()."""
+        return self._last
 
     def next(self, timeout: float | None = None) -> Received[T] | None:
         """The oldest unread sample with its key and header, or None after `timeout` seconds."""
@@ -183,6 +190,8 @@ class RpcClient:
     def ask(self, *words: Any) -> RpcReply:
         """The whole reply, failures included; raises RpcError only when no one answers."""
         payload = encode(RpcRequest(list(words)))
+        if not _wait_matching(self._querier, self.timeout):
+            raise RpcError(f"no module answers on {self.key} within {self.timeout:g} s")
         for reply in self._querier.get(payload=payload, encoding=self._encoding):
             if reply.ok is None:
                 raise RpcError(f"{self.key}: {reply.err.payload.to_string()}")
@@ -214,6 +223,9 @@ class Node:
         self.session = open_session(self.settings)
         self.keys: dict[str, set[str]] = {"pub": set(), "sub": set(), "rpc": set()}
         self._closers: list[Callable[[], None]] = []
+        self._queriers: dict[tuple[str, float], zenoh.Querier] = {}
+        self._busy = threading.Condition()   # counts queries being answered, so close() lets them finish
+        self._inflight = 0
         self._closed = False
         self._started = time.time()
         self._token: zenoh.LivelinessToken | None = None
@@ -283,8 +295,12 @@ class Node:
 
     def request(self, key: str, msg: msgspec.Struct, reply_cls: type[R], timeout: float = 10.0) -> R:
         """One typed request to whoever serves `key`; raises RpcError on an error or no answer."""
-        for reply in self.session.get(key, payload=encode(msg), encoding=encoding_of(type(msg)),
-                                      timeout=timeout):
+        querier = self._queriers.get((key, timeout))
+        if querier is None:
+            querier = self._queriers[(key, timeout)] = self.session.declare_querier(key, timeout=timeout)
+        if not _wait_matching(querier, timeout):
+            raise RpcError(f"no module answers on {key} within {timeout:g} s")
+        for reply in querier.get(payload=encode(msg), encoding=encoding_of(type(msg))):
             if reply.ok is None:
                 raise RpcError(f"{key}: {reply.err.payload.to_string()}")
             try:
@@ -302,8 +318,15 @@ class Node:
                     query = queryable.recv()
                 except zenoh.ZError:      # the session closed: this worker's life is over
                     return
-                with query:
-                    handle(query)
+                with self._busy:
+                    self._inflight += 1
+                try:
+                    with query:
+                        handle(query)
+                finally:
+                    with self._busy:
+                        self._inflight -= 1
+                        self._busy.notify_all()
 
         threading.Thread(target=worker, name=f"rpc:{key}", daemon=True).start()
 
@@ -320,15 +343,16 @@ class Node:
         query.reply(meta_key(self.name), codec.pack(info), encoding="application/msgpack")
 
     def live_modules(self, timeout: float = 1.0) -> dict[str, dict[str, Any]]:
-        """Modules whose presence token is live, with what each declares (pid, host, keys)."""
-        names = {str(r.ok.key_expr).rsplit("/", 1)[-1]
-                 for r in self.session.liveliness().get("@alive/*", timeout=timeout) if r.ok}
-        found: dict[str, dict[str, Any]] = {n: {"name": n, "keys": {}} for n in names}
+        """Live modules with what each declares (pid, host, keys), from their `@meta` replies.
+
+        A liveliness *get* from a young session was seen to miss tokens the router knew, while a
+        query to the modules' own queryables was complete, so the snapshot asks the modules.
+        """
+        found: dict[str, dict[str, Any]] = {}
         for r in self.session.get("@meta/*", timeout=timeout):
             if r.ok:
                 info = msgspec.msgpack.decode(r.ok.payload.to_bytes())
-                if info.get("name") in found:
-                    found[info["name"]] = info
+                found[info["name"]] = info
         return found
 
     def watch_presence(self) -> "Presence":
@@ -343,6 +367,8 @@ class Node:
         if self._closed:
             return
         self._closed = True
+        with self._busy:                     # e.g. the reply to `quit` is still on its way out
+            self._busy.wait_for(lambda: self._inflight == 0, timeout=1.0)
         for fn in self._closers:
             fn()
         self._token = None

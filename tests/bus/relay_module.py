@@ -1,0 +1,27 @@
+"""A real module for bus tests: relays every shared message type from `<prefix>/relay/in/<Type>`
+to `<prefix>/relay/out/<Type>`, and reports how many bad samples it rejected."""
+from __future__ import annotations
+
+from shared.bus import messages as m
+from shared.module import Module
+
+TYPES = (m.JointState, m.JointCommand, m.Features, m.Image, m.Event)
+
+
+class Relay(Module):
+    name = "relay"
+    period = 0.05
+
+    def configure(self, args) -> None:
+        self.subs = []
+        for cls in TYPES:
+            pub = self.node.publisher(self.key("relay", "out", cls.__name__), cls)
+            self.subs.append(self.node.subscriber(self.key("relay", "in", cls.__name__), cls, depth=64,
+                                                  on_message=pub.put, latched=False))
+        self.vocabulary.add("get errors", lambda: {s.cls.__name__: s.errors for s in self.subs},
+                            help="rejected samples per input")
+        self.vocabulary.add("get received", lambda: {s.cls.__name__: s.received for s in self.subs})
+
+
+if __name__ == "__main__":
+    raise SystemExit(Relay.main())
