@@ -1,0 +1,218 @@
+"""Kinematic rollouts for the planner: joint trajectories → feature trajectories (EC fitness).
+
+A rollout runs on a snapshot of the live world (joint positions, what each hand holds, object
+positions, the wall's geometry) and never touches the live simulation. Each trajectory starts
+from the snapshot pose with a clean wall; between consecutive points the arm moves by linear
+joint interpolation (`substeps` samples per segment), and the wall is painted along the way.
+Tool points come from the numpy DH chain (`shared.robot.fk_batch`, vectorized over the whole
+batch) when it matches the DART skeleton, else from a clone of the DART skeleton.
+"""
+from __future__ import annotations
+
+import threading
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
+
+import dartpy as dart
+import msgspec
+import numpy as np
+
+from shared.bus import Node, RpcError, message
+from shared.robot import fk_batch
+from shared.robot.model import Robot
+
+from .scene import PaintWall, WallSpec
+
+MAX_SAMPLES = 5_000_000          # B·T·substeps per request: bounds one request's memory and time
+
+
+@message("cgda.RolloutRequest", 1)
+class RolloutRequest(msgspec.Struct, kw_only=True):
+    """A batch of trajectories of one part: `points[b, t, j]` in degrees for joints `joints`."""
+    part: str
+    joints: list[int]
+    points: np.ndarray                      # (B, T, J) deg
+    feature: str = ""                       # "tool", an object name, "" = what the part holds or its tool
+    start: np.ndarray | None = None         # (dof,) deg; default: the live pose at the request
+    substeps: int = 10
+
+
+@message("cgda.RolloutReply", 1)
+class RolloutReply(msgspec.Struct, kw_only=True):
+    xyz: np.ndarray                         # (B, T, 3) feature position in mm, root frame
+    painted: np.ndarray                     # (B, T) % of the wall painted after each point
+    order: list[list[int]]                  # per trajectory, squares in the order painted
+    feature: str
+    workers: list[str] = msgspec.field(default_factory=list)
+
+
+@dataclass(frozen=True)
+class Snapshot:
+    """What a rollout needs of the live world, copied under the world's lock."""
+    robot: Robot
+    positions: dict[str, np.ndarray]        # part → deg
+    held: dict[str, str]                    # object → part
+    objects: dict[str, np.ndarray]          # object → position (m), for objects nobody holds
+    wall: WallSpec | None
+
+
+class DartKinematics:
+    """Tool points from a private clone of the DART skeleton (a Python loop over configurations)."""
+
+    def __init__(self, skeleton: dart.dynamics.Skeleton, robot: Robot) -> None:
+        self.skel = skeleton.clone()
+        self._lock = threading.Lock()
+        self._parts = {n: (np.array([self.skel.getJoint(j.name).getIndexInSkeleton(0)
+                                     for j in p.joints]), self.skel.getBodyNode(p.tool_link))
+                       for n, p in robot.parts.items()}
+
+    def tool_points(self, part: str, q_deg: np.ndarray) -> np.ndarray:
+        dofs, tool = self._parts[part]
+        out = np.empty((len(q_deg), 3))
+        q_rad = np.radians(q_deg)
+        with self._lock:
+            for i, q in enumerate(q_rad):
+                self.skel.setPositions(dofs, q)
+                out[i] = tool.getWorldTransform().translation()
+        return out
+
+
+class DHKinematics:
+    """Tool points from the robot file's DH chain, vectorized over the batch."""
+
+    def __init__(self, robot: Robot) -> None:
+        self.robot = robot
+
+    def tool_points(self, part: str, q_deg: np.ndarray) -> np.ndarray:
+        return fk_batch(self.robot.part(part), q_deg)[:, :3, 3]
+
+
+def choose_kinematics(skeleton: dart.dynamics.Skeleton, robot: Robot, samples: int = 50,
+                      tolerance: float = 1e-6) -> DHKinematics | DartKinematics:
+    """The DH chain when it gives DART's tool points (within `tolerance` m) everywhere it was tried."""
+    dart_kin, dh = DartKinematics(skeleton, robot), DHKinematics(robot)
+    rng = np.random.default_rng(0)
+    for name, part in robot.parts.items():
+        q = rng.uniform(part.lower, part.upper, (samples, part.dof))
+        if np.abs(dart_kin.tool_points(name, q) - dh.tool_points(name, q)).max() > tolerance:
+            return dart_kin
+    return dh
+
+
+class Rollout:
+    """Runs rollout requests against a snapshot; pure computation, no bus."""
+
+    def __init__(self, kinematics: DHKinematics | DartKinematics) -> None:
+        self.kin = kinematics
+
+    def run(self, req: RolloutRequest, snap: Snapshot) -> RolloutReply:
+        part = self._check(req, snap)
+        start = snap.positions[req.part] if req.start is None else np.asarray(req.start, float)
+        B, T, _ = req.points.shape
+        full = np.broadcast_to(start, (B, T, part.dof)).copy()
+        full[:, :, req.joints] = req.points
+        seq = np.concatenate([np.broadcast_to(start, (B, 1, part.dof)), full], axis=1)
+        frac = np.arange(1, req.substeps + 1) / req.substeps                       # (S,)
+        path = seq[:, :-1, None] + (seq[:, 1:, None] - seq[:, :-1, None]) * frac[:, None]
+        tool = self.kin.tool_points(req.part, path.reshape(-1, part.dof)).reshape(B, T, req.substeps, 3)
+        feature = req.feature or next((o for o, p in snap.held.items() if p == req.part), "tool")
+        if feature == "tool" or snap.held.get(feature) == req.part:
+            xyz = tool[:, :, -1]
+        else:
+            xyz = np.broadcast_to(self._fixed_point(feature, snap), (B, T, 3))
+        painted, order = np.zeros((B, T)), [[] for _ in range(B)]
+        if snap.wall is not None:
+            others = self._other_painters(req.part, snap)                          # (K-1, 3)
+            start_tool = self.kin.tool_points(req.part, start[None])
+            for b in range(B):
+                moving = np.concatenate([start_tool, tool[b].reshape(-1, 3)])[:, None]
+                points = np.concatenate([moving, np.broadcast_to(others, (len(moving), *others.shape))], 1)
+                wall = PaintWall(snap.wall)
+                painted[b] = wall.paint_path(points)[1:].reshape(T, req.substeps)[:, -1]
+                order[b] = wall.order
+        return RolloutReply(xyz=np.ascontiguousarray(xyz) * 1000.0, painted=painted, order=order,
+                            feature=feature)
+
+    @staticmethod
+    def _check(req: RolloutRequest, snap: Snapshot):
+        try:
+            part = snap.robot.part(req.part)
+        except KeyError as exc:
+            raise ValueError(f"rollout: {exc.args[0]}") from None
+        pts = np.asarray(req.points)
+        if pts.ndim != 3 or pts.shape[2] != len(req.joints) or pts.shape[0] * pts.shape[1] == 0:
+            raise ValueError(f"rollout: points must have shape (B, T, {len(req.joints)}) for joints "
+                             f"{req.joints}, got {pts.shape}")
+        if len(set(req.joints)) != len(req.joints) or any(not 0 <= j < part.dof for j in req.joints):
+            raise ValueError(f"rollout: joints {req.joints} must be distinct indices in 0..{part.dof - 1}")
+        if not 1 <= req.substeps <= 1000 or pts.shape[0] * pts.shape[1] * req.substeps > MAX_SAMPLES:
+            raise ValueError(f"rollout: substeps {req.substeps} must be 1..1000 and B·T·substeps "
+                             f"≤ {MAX_SAMPLES}")
+        if not np.isfinite(pts).all():
+            raise ValueError("rollout: points contain NaN or inf")
+        lo, hi = part.lower[req.joints], part.upper[req.joints]
+        bad = np.argwhere((pts < lo) | (pts > hi))
+        if bad.size:
+            b, t, j = bad[0]
+            raise ValueError(f"rollout: points[{b}, {t}, {j}] = {pts[b, t, j]:g} deg is outside "
+                             f"{part.joints[req.joints[j]].name} [{lo[j]:g}, {hi[j]:g}]")
+        if req.start is not None:
+            s = np.asarray(req.start, float)
+            if s.shape != (part.dof,) or not np.isfinite(s).all() or ((s < part.lower) | (s > part.upper)).any():
+                raise ValueError(f"rollout: start must be {part.dof} finite in-limit degrees, got {s.tolist()}")
+        if req.feature not in ("", "tool") and req.feature not in snap.objects and req.feature not in snap.held:
+            raise ValueError(f"rollout: unknown feature {req.feature!r}; use 'tool' or one of "
+                             f"{sorted({*snap.objects, *snap.held})}")
+        return part
+
+    def _fixed_point(self, obj: str, snap: Snapshot) -> np.ndarray:
+        if obj in snap.held:                                       # held by another, still part
+            holder = snap.held[obj]
+            return self.kin.tool_points(holder, snap.positions[holder][None])[0]
+        return snap.objects[obj]
+
+    def _other_painters(self, part: str, snap: Snapshot) -> np.ndarray:
+        names = [n for n in snap.robot.parts if n != part]
+        if not names:
+            return np.zeros((0, 3))
+        return np.array([self.kin.tool_points(n, snap.positions[n][None])[0] for n in names])
+
+
+def rollout_workers(node: Node, prefix: str = "teoSim") -> list[str]:
+    """Keys `<prefix>/rollout/<name>` of every live simulator serving rollouts."""
+    base = f"{prefix}/rollout/"
+    return sorted(k for info in node.live_modules().values()
+                  for k in info.get("keys", {}).get("rpc", []) if k.startswith(base))
+
+
+def spread_rollouts(node: Node, request: RolloutRequest, prefix: str = "teoSim",
+                    timeout: float = 30.0) -> RolloutReply:
+    """Splits the batch over all live rollout workers, in parallel, and joins the replies in order.
+
+    A chunk whose worker does not answer is retried once on the next worker; a refused request
+    (out of limits, wrong shape) raises RpcError with the worker's message, as does having no worker.
+    """
+    workers = rollout_workers(node, prefix)
+    if not workers:
+        raise RpcError(f"no live rollout workers under {prefix}/rollout/*")
+    chunks = [c for c in np.array_split(np.arange(len(request.points)), len(workers)) if c.size]
+
+    def one(i: int) -> RolloutReply:
+        part = msgspec.structs.replace(request, points=np.ascontiguousarray(request.points[chunks[i]]))
+        for key in (workers[i], workers[(i + 1) % len(workers)]):
+            try:
+                reply = node.request(key, part, RolloutReply, timeout=timeout)
+                reply.workers = [key]
+                return reply
+            except RpcError as exc:
+                error = exc
+                if not str(exc).startswith("no module answers"):   # a refused request fails anywhere
+                    break
+        raise error
+
+    with ThreadPoolExecutor(len(chunks)) as pool:
+        replies = list(pool.map(one, range(len(chunks))))
+    return RolloutReply(xyz=np.concatenate([r.xyz for r in replies]),
+                        painted=np.concatenate([r.painted for r in replies]),
+                        order=[o for r in replies for o in r.order], feature=replies[0].feature,
+                        workers=[w for r in replies for w in r.workers])
