@@ -107,39 +107,42 @@ class IKResult:
 
 
 def ik(part: Part, target: np.ndarray, q0_deg: np.ndarray | None = None, *,
-       tol_position: float = 1e-5, tol_orientation: float = 1e-4, damping: float = 0.01,
-       max_iterations: int = 200, restarts: int = 8, orientation_weight: float = 0.5,
+       tol_position: float = 1e-5, tol_orientation: float = 1e-4, damping: float = 1e-3,
+       max_iterations: int = 100, restarts: int = 8, orientation_weight: float = 0.5,
        seed: int = 0) -> IKResult:
     """Damped-least-squares position + orientation IK that never leaves the joint limits.
 
-    Each step solves (JᵀWJ + λ²I) dq = JᵀW e and clamps q into the soft limits, which is how
-    a limit-bound joint stays put while the others make up for it. If it stalls (a clamp can
-    trap it) it restarts from random in-limit seeds, deterministically, and returns the best.
+    Each step solves (JᵀWJ + λ²I) dq = JᵀW e with λ² = ½·eᵀWe + damping² (Sugihara's
+    Levenberg–Marquardt choice: heavy damping far away and near singularities, Gauss–Newton
+    speed close to the target) and clamps q into the soft limits, so a limit-bound joint stays
+    put while the others make up for it. If it stalls (a clamp can trap it) it restarts from
+    random in-limit seeds, deterministically, and returns the best attempt.
     """
     T_t = np.asarray(target, dtype=float)
     if T_t.shape != (4, 4) or not np.all(np.isfinite(T_t)):
         raise ValueError(f"{part.name}: IK target must be a finite 4×4 transform, got shape {T_t.shape}")
-    lo, hi = np.radians(part.lower), np.radians(part.upper)
+    lo, hi = part.lower, part.upper
     q0 = np.zeros(part.dof) if q0_deg is None else _as_q(part, q0_deg, batched=False)
     w = np.array([1.0, 1.0, 1.0] + [orientation_weight] * 3)
     rng = np.random.default_rng(seed)
     best: IKResult | None = None
     total = 0
     for attempt in range(restarts + 1):
-        q = np.clip(np.radians(q0), lo, hi) if attempt == 0 else rng.uniform(lo, hi)
+        q = np.clip(q0, lo, hi) if attempt == 0 else rng.uniform(lo, hi)   # degrees, always in limits
         for _ in range(max_iterations):
             total += 1
-            e = pose_error(fk(part, np.degrees(q)), T_t)
+            e = pose_error(fk(part, q), T_t)
             ep, eo = float(np.linalg.norm(e[:3])), float(np.linalg.norm(e[3:]))
             if best is None or ep + eo < best.position_error + best.orientation_error:
-                best = IKResult(np.degrees(q), ep <= tol_position and eo <= tol_orientation, ep, eo, total)
+                best = IKResult(q.copy(), ep <= tol_position and eo <= tol_orientation, ep, eo, total)
             if best.converged:
                 return best
-            J = jacobian(part, np.degrees(q))
+            J = jacobian(part, q)
             JW = J.T * w
-            dq = np.linalg.solve(JW @ J + damping ** 2 * np.eye(part.dof), JW @ e)
+            lam2 = 0.5 * float(e @ (w * e)) + damping ** 2
+            dq = np.degrees(np.linalg.solve(JW @ J + lam2 * np.eye(part.dof), JW @ e))
             q_next = np.clip(q + dq, lo, hi)
-            if np.max(np.abs(q_next - q)) < 1e-10:
+            if np.max(np.abs(q_next - q)) < 1e-9:
                 break                                        # stalled against a limit
             q = q_next
     assert best is not None

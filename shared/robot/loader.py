@@ -150,6 +150,7 @@ class JointSpec(_Spec):
     name: Name
     limits: tuple[Real, Real]
     max_velocity: Positive = 50.0
+    max_torque: Positive | None = None
     dh: DHSpec
     drive: DriveSpec | None = None
     friction: FrictionSpec = FrictionSpec()
@@ -161,6 +162,18 @@ class JointSpec(_Spec):
         if not v[0] < v[1]:
             raise ValueError(f"limits must be [lower, upper] with lower < upper, got {list(v)}")
         return v
+
+    @model_validator(mode="after")
+    def _torque_known(self) -> JointSpec:
+        if self.max_torque is None and self.drive is None:
+            raise ValueError("a joint needs a drive or a max_torque (N·m)")
+        return self
+
+    def torque(self) -> float:
+        if self.max_torque is not None:
+            return self.max_torque
+        assert self.drive is not None
+        return self.drive.peak_current * self.drive.torque_constant * self.drive.gear_ratio
 
 
 class PartSpec(_Spec):
@@ -273,7 +286,7 @@ def _build(spec: RobotSpec, source: Path) -> Robot:
         T = base                                   # pose of link i's frame (joint i's) at q = 0
         for j in p.joints:
             joints.append(Joint(
-                name=j.name, lower=j.limits[0], upper=j.limits[1], max_velocity=j.max_velocity,
+                name=j.name, lower=j.limits[0], upper=j.limits[1], max_velocity=j.max_velocity, max_torque=j.torque(),
                 drive=Drive(**j.drive.model_dump()) if j.drive else None,
                 friction=Friction(**j.friction.model_dump())))
             links.append(DHLink(**j.dh.model_dump(), inertial=j.body.in_frame(T)))
@@ -302,7 +315,7 @@ def load_robot(name_or_path: str | Path) -> Robot:
     """
     path = _resolve(name_or_path)
     try:
-        raw = YAML(typ="rt").load(path.read_text(encoding="utf-8"))
+        raw = YAML(typ="rt").load(path)
     except YAMLError as e:
         raise RobotFileError(f"{path}: not valid YAML: {e}") from None
     except (OSError, UnicodeDecodeError) as e:

@@ -66,6 +66,7 @@ class Joint:
     upper: float                 # deg, soft limit
     max_velocity: float = 50.0   # deg/s
     drive: Drive | None = None
+    max_torque: float = 0.0      # N·m at the joint (peak drive current · k · tr unless given)
     friction: Friction = field(default_factory=Friction)
 
     def within(self, value_deg: float) -> bool:

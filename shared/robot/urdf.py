@@ -92,12 +92,6 @@ def _link_shapes(part: Part, i: int, C: np.ndarray) -> list[Shape]:
     return [sphere] + [s for s in segs if s is not None]
 
 
-def _effort(joint: Joint) -> float:
-    """Peak joint torque the drive can give (N·m); 0 when the joint has no drive."""
-    d = joint.drive
-    return d.peak_current * d.torque_constant * d.gear_ratio if d else 0.0
-
-
 def to_urdf(robot: Robot) -> str:
     """The URDF text of `robot`; deterministic, so a committed copy can be checked for staleness."""
     root = ET.Element("robot", name=robot.name)
@@ -127,7 +121,7 @@ def to_urdf(robot: Robot) -> str:
             ET.SubElement(j, "child", link=link_name(joint))
             ET.SubElement(j, "axis", xyz="0 0 1")
             ET.SubElement(j, "limit", lower=_num(np.radians(joint.lower)), upper=_num(np.radians(joint.upper)),
-                          effort=_num(_effort(joint)), velocity=_num(np.radians(joint.max_velocity)))
+                          effort=_num(joint.max_torque), velocity=_num(np.radians(joint.max_velocity)))
             ET.SubElement(j, "dynamics", damping=_num(joint.friction.viscous), friction=_num(joint.friction.coulomb))
             parent, origin = link_name(joint), C
         tool = ET.SubElement(root, "link", name=part.tool_link)
