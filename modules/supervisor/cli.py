@@ -1,6 +1,91 @@
-"""Command-line entry points of this area (registered on the `cgda` app)."""
+"""`cgda run APP.yaml` (the supervisor) and `cgda ls` (what is live on a running system)."""
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import time
+from pathlib import Path
+from typing import Optional
+
 import typer
+
+from shared.bus.settings import DEFAULT_ROUTER
+
+
+def run(
+    app_file: Optional[Path] = typer.Argument(None, help="the app file (YAML)", show_default=False),
+    run_dir: Optional[Path] = typer.Option(None, "--run-dir", help="run folder; default runs/<app>-<timestamp>"),
+    listen: Optional[str] = typer.Option(None, help="router endpoint, overriding zenoh.listen"),
+    namespace: Optional[str] = typer.Option(None, help="Zenoh namespace, overriding zenoh.namespace"),
+    check: bool = typer.Option(False, "--check", help="validate the app file and exit"),
+    schema: bool = typer.Option(False, "--schema", help="print the app file's JSON schema and exit"),
+) -> None:
+    """Run an app: start its modules in dependency order, watch them, stop them cleanly on Ctrl-C."""
+    from modules.supervisor.app import AppError, load_app
+    from modules.supervisor.app import schema as app_schema
+
+    if schema:
+        typer.echo(json.dumps(app_schema(), indent=2))
+        return
+    if app_file is None:
+        raise typer.BadParameter("give an app file, e.g. apps/demo_bus.yaml", param_hint="APP_FILE")
+    try:
+        app = load_app(app_file)
+        overrides = {k: v for k, v in (("listen", listen), ("namespace", namespace)) if v is not None}
+        if overrides:   # re-validated like the file, so a bad --listen is reported the same way
+            app = app.model_validate({**app.model_dump(), "zenoh": {**app.zenoh.model_dump(), **overrides}})
+    except AppError as exc:
+        typer.echo(str(exc), err=True)
+        raise typer.Exit(2) from None
+    except ValueError as exc:   # pydantic's error for an override given on the command line
+        typer.echo(f"command line: {exc}", err=True)
+        raise typer.Exit(2) from None
+    if check:
+        typer.echo(f"{app_file}: app {app.name} is valid ({len(app.modules)} modules)")
+        return
+    from modules.supervisor.supervisor import Supervisor
+
+    folder = run_dir or Path("runs") / f"{app.name}-{time.strftime('%Y%m%d-%H%M%S')}"
+    folder.mkdir(parents=True, exist_ok=True)
+    shutil.copyfile(app_file, folder / "app.yaml")
+    raise typer.Exit(Supervisor(app, folder).run())
+
+
+def ls(
+    connect: str = typer.Option(DEFAULT_ROUTER, envvar="CGDA_CONNECT", help="endpoint of the running system"),
+    namespace: Optional[str] = typer.Option(None, envvar="CGDA_NAMESPACE", help="Zenoh namespace of the app"),
+    as_json: bool = typer.Option(False, "--json", help="print JSON instead of a table"),
+    timeout: float = typer.Option(2.0, help="seconds to wait for the connection and the answers"),
+) -> None:
+    """List live modules and the keys each publishes, subscribes to and serves."""
+    from shared.bus import BusSettings, Node
+    from shared.bus.settings import split_endpoints
+
+    settings = BusSettings(mode="client", connect=tuple(split_endpoints(connect)), listen=(),
+                           namespace=namespace, connect_timeout=timeout)
+    try:
+        with Node(f"ls-{os.getpid()}", settings, presence=False) as node:
+            found = node.live_modules(timeout=timeout)
+    except ConnectionError:
+        typer.echo(f"nothing answers on {connect}{f' (namespace {namespace})' if namespace else ''} "
+                   f"within {timeout:g} s: is `cgda run` running there?", err=True)
+        raise typer.Exit(1) from None
+    if as_json:
+        typer.echo(json.dumps(found, indent=2, sort_keys=True))
+        return
+    from rich.console import Console
+    from rich.table import Table
+
+    table = Table("module", "pid", "host", "publishes", "subscribes", "serves", box=None)
+    for name, info in sorted(found.items()):
+        keys = info.get("keys", {})
+        table.add_row(name, str(info.get("pid", "?")), str(info.get("host", "?")),
+                      *("\n".join(keys.get(kind, [])) for kind in ("pub", "sub", "rpc")))
+    Console().print(table if found else "no live modules")
 
 
 def register(app: typer.Typer) -> None:
-    """Adds this area's commands to `app`."""
+    """Adds `run` and `ls` to the `cgda` app."""
+    app.command("run")(run)
+    app.command("ls")(ls)

@@ -1,0 +1,305 @@
+"""App files: which modules an experiment runs, how they are wired, started, watched and stopped.
+
+An app file is YAML checked against the pydantic models below *before anything starts*: every
+problem is reported at once, each naming the file, the line and the field
+(`apps/x.yaml:12: modules.sim.restart: ...`), so a typo never becomes a half-started system.
+"""
+from __future__ import annotations
+
+import graphlib
+import re
+import shutil
+import sys
+from pathlib import Path
+from typing import Annotated, Any, Literal
+
+from pydantic import (AfterValidator, BaseModel, ConfigDict, Field, NonNegativeInt, PositiveFloat,
+                      ValidationError, model_validator)
+from ruamel.yaml import YAML
+from ruamel.yaml.comments import CommentedMap, CommentedSeq
+from ruamel.yaml.error import MarkedYAMLError
+
+import modules
+from shared.bus import validate_chunk, validate_key
+from shared.bus.settings import DEFAULT_ROUTER
+
+SUPERVISOR_NAME = "supervisor"
+"""The supervisor's own module name: presence `@alive/supervisor`, RPC `supervisor/rpc`."""
+RESERVED_PARAMETERS = {"name": "the module id is its name",
+                       "prefix": "use the module's `prefix` field",
+                       "connect": "the supervisor connects every module to its router",
+                       "listen": "the supervisor sets it", "namespace": "set it in `zenoh.namespace`"}
+_ENDPOINT = re.compile(r"^[a-z][a-z0-9-]*/\S+:(\d+)$")
+_ENV_NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
+_RUST_WHERE = re.compile(r" at \S+\.rs:\d+\.?")   # zenoh's source location in its messages
+_PACKAGE = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*(\.[A-Za-z_][A-Za-z0-9_]*)*$")
+
+
+def _chunk(what: str) -> AfterValidator:
+    return AfterValidator(lambda v: validate_chunk(v, what))
+
+
+def _key(value: str) -> str:
+    return validate_key(value, "key expression")
+
+
+def _namespace(value: str) -> str:
+    if "*" in validate_key(value, "namespace") or value.startswith("@"):
+        raise ValueError(f"invalid namespace {value!r}: no wildcards or '@'")
+    return value
+
+
+def _router_endpoint(value: str) -> str:
+    match = _ENDPOINT.match(value)
+    if not match:
+        raise ValueError(f"invalid endpoint {value!r}: expected e.g. {DEFAULT_ROUTER}")
+    if int(match.group(1)) == 0:
+        raise ValueError(f"endpoint {value!r}: modules need a known port to connect to, not 0")
+    return value
+
+
+def _env_name(value: str) -> str:
+    if not _ENV_NAME.match(value):
+        raise ValueError(f"invalid environment variable name {value!r}")
+    return value
+
+
+def _package(value: str) -> str:
+    if not _PACKAGE.match(value):
+        raise ValueError(f"invalid package name {value!r}: a package under modules/, e.g. dart_sim")
+    return value
+
+
+ModuleId = Annotated[str, _chunk("module id")]
+Prefix = Annotated[str, _chunk("prefix")]
+KeyExpr = Annotated[str, AfterValidator(_key)]
+Scalar = str | int | float | bool
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", strict=True, frozen=True)
+
+
+class Ready(_Strict):
+    """When a module counts as started: its presence token, a sample on each key, an answer on each
+    queryable — all of them, within `timeout` seconds."""
+    presence: bool = Field(True, description="wait for the token @alive/<id>")
+    keys: list[KeyExpr] = Field(default_factory=list, description="wait for a sample on each key")
+    queryables: list[KeyExpr] = Field(default_factory=list, description="wait for an answer on each key")
+    timeout: PositiveFloat = Field(10.0, description="seconds before the start fails")
+
+
+class ModuleSpec(_Strict):
+    """One process of the app: a project module (`module: dart_sim`) or any `command`."""
+    id: ModuleId = Field(description="unique; also the module's --name and presence token")
+    module: Annotated[str, AfterValidator(_package)] | None = Field(
+        None, description="package under modules/, run as `python -m modules.<module> --name <id>`")
+    command: list[str] | None = Field(
+        None, min_length=1, description="any program; a leading `python` is the supervisor's interpreter")
+    parameters: dict[str, Scalar | list[Scalar]] | list[str] = Field(
+        default_factory=dict, description="{flag: value} → --flag value (true → --flag), or literal arguments")
+    prefix: Prefix | None = Field(None, description="key prefix (CGDA_PREFIX); the app's prefix by default")
+    needs: list[ModuleId] = Field(default_factory=list, description="ids started and ready before this one")
+    ready: Ready = Field(default_factory=Ready)
+    restart: Literal["never", "on-failure", "always"] = "never"
+    max_restarts: NonNegativeInt = 5
+    backoff: PositiveFloat = Field(0.5, description="first restart delay (s), doubled on each quick failure")
+    env: dict[Annotated[str, AfterValidator(_env_name)], Scalar] = Field(default_factory=dict)
+    stop_timeout: PositiveFloat = Field(5.0, description="seconds allowed to each of SIGINT and SIGTERM")
+
+    @model_validator(mode="after")
+    def _one_program(self) -> "ModuleSpec":
+        if (self.module is None) == (self.command is None):
+            raise ValueError("give exactly one of `module` (a package under modules/) or `command`")
+        return self
+
+    def argv(self) -> list[str]:
+        """The command line this module is started with."""
+        if self.module is not None:
+            head = [sys.executable, "-m", f"modules.{self.module}", "--name", self.id]
+        else:
+            assert self.command is not None
+            head = [sys.executable if self.command[0] in ("python", "python3") else self.command[0],
+                    *self.command[1:]]
+        return head + parameter_args(self.parameters)
+
+
+class ZenohSpec(_Strict):
+    listen: Annotated[str, AfterValidator(_router_endpoint)] = Field(
+        DEFAULT_ROUTER, description="the supervisor's router endpoint; every module connects to it")
+    namespace: Annotated[str, AfterValidator(_namespace)] | None = Field(
+        None, description="Zenoh namespace isolating this app from others on the same network")
+    config: Annotated[Path, Field(strict=False)] | None = Field(None, description="Zenoh config file (TLS, user/password, ACL), "
+                                                  "relative to the app file")
+
+
+class App(_Strict):
+    """An experiment: its modules, how they depend on each other, and the bus they share."""
+    name: Prefix
+    description: str = ""
+    prefix: Prefix = Field("teoSim", description="default key prefix of every module")
+    zenoh: ZenohSpec = Field(default_factory=ZenohSpec)
+    modules: list[ModuleSpec] = Field(min_length=1)
+    main: ModuleId | None = Field(None, description="the module whose exit ends the app, with its exit code")
+
+    def module(self, module_id: str) -> ModuleSpec:
+        return next(m for m in self.modules if m.id == module_id)
+
+    def start_batches(self) -> list[list[ModuleSpec]]:
+        """Modules in dependency order: each batch needs only earlier ones; file order within a batch."""
+        order = {m.id: i for i, m in enumerate(self.modules)}
+        sorter = graphlib.TopologicalSorter({m.id: m.needs for m in self.modules})
+        sorter.prepare()
+        batches = []
+        while sorter.is_active():
+            ready = sorted(sorter.get_ready(), key=order.__getitem__)
+            batches.append([self.module(i) for i in ready])
+            sorter.done(*ready)
+        return batches
+
+
+def parameter_args(parameters: dict[str, Any] | list[str]) -> list[str]:
+    if isinstance(parameters, list):
+        return list(parameters)
+    args: list[str] = []
+    for flag, value in parameters.items():
+        values = value if isinstance(value, list) else [value]
+        if values == [False]:
+            continue
+        args.append(f"--{flag}")
+        args.extend(str(v) for v in values if v is not True)
+    return args
+
+
+class AppError(ValueError):
+    """An app file that cannot run; `problems` are `file:line: field: message` lines."""
+
+    def __init__(self, problems: list[str]) -> None:
+        super().__init__("\n".join(problems))
+        self.problems = problems
+
+
+def schema() -> dict[str, Any]:
+    """The JSON schema of app files, for editors and for `cgda run --schema`."""
+    return App.model_json_schema()
+
+
+def load_app(path: Path) -> App:
+    """Reads and checks an app file; raises AppError listing every problem with its line."""
+    try:
+        text = path.read_text()
+    except OSError as exc:
+        raise AppError([f"{path}: cannot read the app file: {exc.strerror}"]) from None
+    try:
+        tree = YAML(typ="rt").load(text)
+    except MarkedYAMLError as exc:
+        line = exc.problem_mark.line + 1 if exc.problem_mark else 1
+        raise AppError([f"{path}:{line}: invalid YAML: {exc.problem or exc.context}"]) from None
+    if not isinstance(tree, CommentedMap):
+        raise AppError([f"{path}:1: an app file is a mapping (name, modules, ...), not {type(tree).__name__}"])
+    where = _Locator(path, tree)
+    try:
+        app = App.model_validate(_plain(tree))
+    except ValidationError as exc:
+        raise AppError([where(err["loc"], _message(err)) for err in exc.errors()]) from None
+    problems = _check_graph(app, where) + _check_programs(app, where)
+    if app.zenoh.config is not None:
+        config = app.zenoh.config if app.zenoh.config.is_absolute() else path.parent / app.zenoh.config
+        if not config.is_file():
+            problems.append(where(("zenoh", "config"), f"no Zenoh config file {config}"))
+        app = app.model_copy(update={"zenoh": app.zenoh.model_copy(update={"config": config.resolve()})})
+    if problems:
+        raise AppError(problems)
+    return app
+
+
+def _check_graph(app: App, where: "_Locator") -> list[str]:
+    problems, seen = [], set()
+    ids = {m.id for m in app.modules}
+    for i, m in enumerate(app.modules):
+        if m.id in seen or m.id == SUPERVISOR_NAME:
+            why = "is the supervisor's own name" if m.id == SUPERVISOR_NAME else "is used twice"
+            problems.append(where(("modules", i, "id"), f"module id {m.id!r} {why}"))
+        seen.add(m.id)
+        for j, need in enumerate(m.needs):
+            if need not in ids:
+                problems.append(where(("modules", i, "needs", j), f"unknown module {need!r} (modules: {', '.join(sorted(ids))})"))
+    if app.main is not None and app.main not in ids:
+        problems.append(where(("main",), f"unknown module {app.main!r}"))
+    if not problems:
+        try:
+            graphlib.TopologicalSorter({m.id: m.needs for m in app.modules}).prepare()
+        except graphlib.CycleError as exc:
+            cycle = exc.args[1][::-1]      # graphlib lists dependencies first; we say who needs whom
+            first = [m.id for m in app.modules].index(cycle[0])
+            problems.append(where(("modules", first, "needs"), f"dependency cycle: {' needs '.join(cycle)}"))
+    return problems
+
+
+def _check_programs(app: App, where: "_Locator") -> list[str]:
+    problems = []
+    root = Path(modules.__file__).parent
+    for i, m in enumerate(app.modules):
+        if m.module is not None and not (root.joinpath(*m.module.split(".")) / "__main__.py").is_file():
+            problems.append(where(("modules", i, "module"),
+                                  f"no module package modules/{m.module.replace('.', '/')} with a __main__.py"))
+        if m.command is not None and m.command[0] not in ("python", "python3") and shutil.which(m.command[0]) is None:
+            problems.append(where(("modules", i, "command"), f"program {m.command[0]!r} not found on PATH"))
+        if m.module is not None and isinstance(m.parameters, dict):
+            for flag in m.parameters.keys() & RESERVED_PARAMETERS.keys():
+                problems.append(where(("modules", i, "parameters", flag),
+                                      f"--{flag} is not a parameter: {RESERVED_PARAMETERS[flag]}"))
+    return problems
+
+
+class _Locator:
+    """Turns a field path into `file:line: modules.sim.restart: message` using the YAML tree."""
+
+    def __init__(self, path: Path, tree: CommentedMap) -> None:
+        self.path, self.tree = path, tree
+
+    def __call__(self, loc: tuple[Any, ...], message: str) -> str:
+        node: Any = self.tree
+        line = self.tree.lc.line
+        names: list[str] = []
+        for part in loc:
+            if isinstance(part, str) and ("[" in part or not isinstance(node, (dict, list))):
+                continue                   # a pydantic union tag such as 'list[str]', not a field
+            if isinstance(node, CommentedMap) and part in node:
+                line = node.lc.key(part)[0]
+                names.append(str(part))
+                node = node[part]
+            elif isinstance(node, CommentedSeq) and isinstance(part, int) and part < len(node):
+                line = node.lc.item(part)[0]
+                item = node[part]
+                names[-1:] = [f"{names[-1]}.{item['id']}" if isinstance(item, dict) and isinstance(
+                    item.get("id"), str) else f"{names[-1] if names else ''}[{part}]"]
+                node = item
+            else:
+                names.append(str(part))
+                node = None
+        return f"{self.path}:{line + 1}: {'.'.join(names) or '(top level)'}: {message}"
+
+
+def _message(err: Any) -> str:
+    if err["type"] == "extra_forbidden":
+        return "unknown field"
+    if err["type"] == "value_error":     # ours: the message already names the value
+        return _RUST_WHERE.sub("", err["msg"].removeprefix("Value error, "))
+    if err["type"] == "missing" or isinstance(err.get("input"), (dict, list)):
+        return err["msg"]
+    return f"{err['msg']} (got {err.get('input')!r})"
+
+
+def _plain(node: Any) -> Any:
+    """ruamel's round-trip types as plain Python, so strict validation sees ordinary values."""
+    if isinstance(node, dict):
+        return {str(k) if not isinstance(k, (int, float, bool)) else k: _plain(v) for k, v in node.items()}
+    if isinstance(node, list):
+        return [_plain(v) for v in node]
+    if isinstance(node, bool) or node is None:
+        return node
+    for kind in (int, float, str):
+        if isinstance(node, kind):
+            return kind(node)
+    return node

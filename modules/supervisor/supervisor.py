@@ -1,0 +1,344 @@
+"""The supervisor: holds the app's Zenoh router, starts modules in dependency order, waits until
+each is ready (liveliness, samples, answers — never sleeps), restarts by policy and stops
+everything in reverse order.
+
+All process changes happen on the main thread, fed by one queue: exits (from watcher threads),
+`restart`/`stop` requests (from the RPC worker) and signals. So no two threads ever race to
+start or stop the same module.
+"""
+from __future__ import annotations
+
+import logging
+import os
+import queue
+import signal
+import sys
+import threading
+import time
+from dataclasses import dataclass, replace
+from functools import partial
+from pathlib import Path
+from typing import Any, TextIO
+
+import psutil
+import zenoh
+import zenoh.ext as zext
+
+from modules.supervisor.app import SUPERVISOR_NAME, App, ModuleSpec
+from modules.supervisor.process import Console, ManagedProcess, become_subreaper, end_processes
+from shared.bus import BusSettings, Node, Presence, RpcError, Vocabulary
+
+BACKOFF_MAX = 30.0
+"""Longest restart delay (s); a module that ran longer than this before failing starts the ladder again."""
+_ACTIVE = ("starting", "running", "backoff", "stopping")
+
+
+class StartError(RuntimeError):
+    """The app could not start: a module failed to launch, exited early or was not ready in time."""
+
+
+@dataclass
+class Child:
+    """A module of the app and what happened to it so far."""
+    spec: ModuleSpec
+    env: dict[str, str]
+    log_file: Path
+    proc: ManagedProcess | None = None
+    state: str = "pending"          # pending, starting, running, backoff, stopping, stopped, exited, failed
+    restarts: int = 0
+    exit_code: int | None = None
+    delay: float = 0.0
+    restart_at: float | None = None
+
+
+class ReadyCheck:
+    """What a module still owes before it counts as started (see `Ready` in the app file)."""
+
+    def __init__(self, session: zenoh.Session, spec: ModuleSpec, presence: Presence,
+                 wake: threading.Event) -> None:
+        self._name = spec.id if spec.ready.presence else None
+        self._presence, self._wake = presence, wake
+        self._seen = {key: False for key in spec.ready.keys}
+        self._subs = [zext.declare_advanced_subscriber(
+            session, key, partial(self._on_sample, key),
+            history=zext.HistoryConfig(detect_late_publishers=True, max_samples=1)) for key in spec.ready.keys]
+        self._queriers = {key: session.declare_querier(key, timeout=0.5) for key in spec.ready.queryables}
+        self._answered: set[str] = set()
+
+    def _on_sample(self, key: str, _sample: zenoh.Sample) -> None:
+        self._seen[key] = True
+        self._wake.set()
+
+    def missing(self) -> list[str]:
+        out = [f"presence @alive/{self._name}"] if self._name and self._name not in self._presence.alive else []
+        out += [f"a sample on {key}" for key, seen in self._seen.items() if not seen]
+        for key, querier in self._queriers.items():
+            if key not in self._answered and querier.matching_status.matching and any(True for _ in querier.get()):
+                self._answered.add(key)
+            if key not in self._answered:
+                out.append(f"an answer on {key}")
+        return out
+
+    def close(self) -> None:
+        for sub in self._subs:
+            sub.undeclare()
+        for querier in self._queriers.values():
+            querier.undeclare()
+
+
+class _ConsoleHandler(logging.Handler):
+    def __init__(self, console: Console) -> None:
+        super().__init__()
+        self._console = console
+
+    def emit(self, record: logging.LogRecord) -> None:
+        self._console.line(SUPERVISOR_NAME, self.format(record))
+
+
+class Supervisor:
+    """Runs one app until its main module ends, a signal or a `stop` request; `run()` is the exit code."""
+
+    def __init__(self, app: App, run_dir: Path, out: TextIO = sys.stdout) -> None:
+        self.app, self.run_dir = app, run_dir
+        self.settings = BusSettings(mode="router", listen=(app.zenoh.listen,), connect=(),
+                                    namespace=app.zenoh.namespace, config_file=app.zenoh.config,
+                                    prefix=app.prefix)
+        self.console = Console(out)
+        self.log = logging.getLogger(SUPERVISOR_NAME)
+        self.children = {m.id: Child(m, self._env_for(m), run_dir / "logs" / f"{m.id}.log") for m in app.modules}
+        self.order = [m.id for batch in app.start_batches() for m in batch]
+        self._events: queue.SimpleQueue[tuple[str, Any]] = queue.SimpleQueue()   # put() is signal-safe
+        self._wake = threading.Event()
+        self._stop_requested = False
+        self.node: Node
+        self.presence: Presence
+
+    def _env_for(self, spec: ModuleSpec) -> dict[str, str]:
+        bus = replace(self.settings, mode="peer", connect=self.settings.listen, listen=("tcp/127.0.0.1:0",),
+                      prefix=spec.prefix or self.app.prefix)
+        own = {k: str(v).lower() if isinstance(v, bool) else str(v) for k, v in spec.env.items()}
+        return {**os.environ, **bus.to_env(), "PYTHONUNBUFFERED": "1", **own}
+
+    # -- the whole run ---------------------------------------------------------------------------
+    def run(self) -> int:
+        self.run_dir.mkdir(parents=True, exist_ok=True)
+        handlers = [_ConsoleHandler(self.console), logging.FileHandler(self.run_dir / "supervisor.log")]
+        handlers[1].setFormatter(logging.Formatter("%(asctime)s %(levelname)s %(message)s"))
+        for h in handlers:
+            self.log.addHandler(h)
+        self.log.setLevel(logging.INFO)
+        self.log.propagate = False
+        previous = {sig: signal.signal(sig, self._on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
+        become_subreaper()
+        try:
+            return self._run()
+        finally:
+            for sig, handler in previous.items():
+                signal.signal(sig, handler)
+            for h in handlers:
+                self.log.removeHandler(h)
+                h.close()
+
+    def _run(self) -> int:
+        try:
+            self.node = Node(SUPERVISOR_NAME, self.settings)
+        except ConnectionError as exc:
+            self.log.error("%s", exc)
+            return 1
+        try:
+            self.presence = self.node.watch_presence()
+            self.node.serve(f"{SUPERVISOR_NAME}/rpc", self._vocabulary())
+            ns = self.app.zenoh.namespace
+            self.log.info("app %s: router on %s%s; attach with --connect %s%s; logs in %s", self.app.name,
+                          self.app.zenoh.listen, f", namespace {ns}" if ns else "", self.app.zenoh.listen,
+                          f" --namespace {ns}" if ns else "", self.run_dir)
+            try:
+                if not self._start_all():
+                    return 0
+            except StartError as exc:
+                self.log.error("start failed: %s", exc)
+                return 1
+            self.log.info("all %d modules ready", len(self.children))
+            return self._serve()
+        finally:
+            self._stop_all()
+            self.node.close()
+            self._sweep()
+
+    def _on_signal(self, signum: int, _frame: object) -> None:
+        self._stop_requested = True
+        self._events.put(("stop", 0))
+        self._wake.set()
+
+    # -- starting ----------------------------------------------------------------------------------
+    def _start_all(self) -> bool:
+        """Starts batch after batch of the dependency order; False when a stop came first."""
+        for batch in self.app.start_batches():
+            checks: dict[str, ReadyCheck] = {}
+            try:
+                for spec in batch:
+                    checks[spec.id] = ReadyCheck(self.node.session, spec, self.presence, self._wake)
+                    self._spawn(self.children[spec.id])
+                if not self._await_ready(batch, checks):
+                    return False
+            finally:
+                for check in checks.values():
+                    check.close()
+        return True
+
+    def _spawn(self, child: Child) -> None:
+        try:
+            child.proc = ManagedProcess(child.spec.id, child.spec.argv(), child.env, child.log_file,
+                                        self.console, self._on_exit)
+        except OSError as exc:
+            raise StartError(str(exc)) from None
+        child.state, child.exit_code, child.restart_at = "starting", None, None
+        self.log.info("started %s (pid %d)", child.spec.id, child.proc.pid)
+
+    def _await_ready(self, batch: list[ModuleSpec], checks: dict[str, ReadyCheck]) -> bool:
+        started = time.monotonic()
+        waiting = list(batch)
+        while waiting:
+            if self._stop_requested:
+                return False
+            for spec in list(waiting):
+                child = self.children[spec.id]
+                assert child.proc is not None
+                missing = checks[spec.id].missing()
+                if not missing:
+                    waiting.remove(spec)
+                    child.state = "running"
+                    self.log.info("%s ready after %.2f s", spec.id, time.monotonic() - started)
+                elif not child.proc.running:
+                    raise StartError(f"{spec.id} exited with code {child.proc.returncode} before it was ready "
+                                     f"(waiting for {', '.join(missing)}); see {child.log_file}")
+                elif time.monotonic() - started > spec.ready.timeout:
+                    raise StartError(f"{spec.id} not ready within {spec.ready.timeout:g} s: still waiting for "
+                                     f"{', '.join(missing)}; see {child.log_file}")
+            self._wake.wait(0.02)
+            self._wake.clear()
+        return True
+
+    # -- running -----------------------------------------------------------------------------------
+    def _on_exit(self, proc: ManagedProcess) -> None:
+        self._events.put(("exit", proc))
+        self._wake.set()
+
+    def _serve(self) -> int:
+        while True:
+            due = [c.restart_at for c in self.children.values() if c.restart_at is not None]
+            timeout = min([1.0] + [max(0.0, t - time.monotonic()) for t in due])
+            try:
+                kind, arg = self._events.get(timeout=timeout)
+            except queue.Empty:
+                kind, arg = "tick", None
+            if kind == "stop":
+                self.log.info("stopping the app")
+                return arg
+            if kind == "exit" and (code := self._handle_exit(arg)) is not None:
+                return code
+            if kind == "restart":
+                self._restart(self.children[arg], reason="on request")
+            for child in self.children.values():
+                if child.restart_at is not None and child.restart_at <= time.monotonic():
+                    self._restart(child, reason=f"after {child.delay:.2g} s backoff")
+
+    def _handle_exit(self, proc: ManagedProcess) -> int | None:
+        """Applies the restart policy to an exit; returns the app's exit code when the app ends."""
+        child = next((c for c in self.children.values() if c.proc is proc), None)
+        if child is None or child.state == "stopping":
+            return None                     # an old process, or one we are stopping on purpose
+        spec, code = child.spec, exit_status(proc.returncode)
+        child.exit_code = code
+        wants = spec.restart == "always" or (spec.restart == "on-failure" and code != 0)
+        if wants and child.restarts < spec.max_restarts:
+            quick = proc.uptime() < BACKOFF_MAX
+            child.delay = min(child.delay * 2, BACKOFF_MAX) if quick and child.delay else spec.backoff
+            child.restart_at = time.monotonic() + child.delay
+            child.state = "backoff"
+            self.log.warning("%s exited with code %d; restart %d of %d in %.2g s", spec.id, code,
+                             child.restarts + 1, spec.max_restarts, child.delay)
+            return None
+        child.state = "exited" if code == 0 else "failed"
+        gave_up = f" after {child.restarts} restarts" if wants else ""
+        self.log.log(logging.INFO if code == 0 else logging.ERROR, "%s exited with code %d%s", spec.id, code, gave_up)
+        if spec.id == self.app.main:
+            self.log.info("main module %s ended: stopping the app with its exit code %d", spec.id, code)
+            return code
+        if not any(c.state in _ACTIVE for c in self.children.values()):
+            self.log.info("no module left running")
+            return 0 if all(c.exit_code == 0 for c in self.children.values()) else 1
+        return None
+
+    def _restart(self, child: Child, reason: str) -> None:
+        if child.proc is not None and child.proc.running:
+            child.state = "stopping"
+            child.proc.stop(child.spec.stop_timeout)
+        child.restarts += 1
+        self.log.info("restarting %s %s (restart %d)", child.spec.id, reason, child.restarts)
+        try:
+            self._spawn(child)
+        except StartError as exc:
+            child.state, child.restart_at = "failed", None
+            self.log.error("%s", exc)
+
+    # -- RPC -----------------------------------------------------------------------------------------
+    def _vocabulary(self) -> Vocabulary:
+        v = Vocabulary()
+        v.add("help", v.help, help="this list")
+        v.add("status", self.status, help="app, endpoint and every module's state, pid, restarts")
+        v.add("restart", self._request_restart, help="stop and start one module", args="ID")
+        v.add("stop", self._request_stop, help="stop the whole app in reverse order")
+        return v
+
+    def status(self) -> dict[str, Any]:
+        return {"app": self.app.name, "endpoint": self.app.zenoh.listen, "namespace": self.app.zenoh.namespace,
+                "run_dir": str(self.run_dir), "main": self.app.main,
+                "modules": [self._row(self.children[i]) for i in self.order]}
+
+    def _row(self, child: Child) -> dict[str, Any]:
+        proc = child.proc
+        alive = child.spec.id in self.presence.alive
+        state = "running" if child.state == "starting" and (alive or not child.spec.ready.presence) else child.state
+        return {"id": child.spec.id, "state": state, "alive": alive, "restarts": child.restarts,
+                "pid": proc.pid if proc and proc.running else None, "exit_code": child.exit_code,
+                "uptime": round(proc.uptime(), 3) if proc and proc.running else 0.0}
+
+    def _request_restart(self, module_id: str) -> str:
+        if module_id not in self.children:
+            raise RpcError(f"unknown module {module_id!r}; modules: {' '.join(self.order)}")
+        self._events.put(("restart", module_id))
+        return f"restarting {module_id}"
+
+    def _request_stop(self) -> str:
+        self._events.put(("stop", 0))
+        return "stopping"
+
+    # -- stopping ------------------------------------------------------------------------------------
+    def _stop_all(self) -> None:
+        """Reverse start order; each module gets SIGINT, SIGTERM, SIGKILL with its stop_timeout."""
+        for module_id in reversed(self.order):
+            child = self.children[module_id]
+            child.restart_at = None
+            if child.proc is None or not child.proc.running:
+                child.state = "stopped" if child.state in _ACTIVE else child.state
+                continue
+            child.state = "stopping"
+            code = child.proc.stop(child.spec.stop_timeout)
+            child.state = "stopped"
+            self.log.info("stopped %s (exit code %s)", module_id, code)
+
+    def _sweep(self) -> None:
+        """Ends whatever outlived its module (helpers orphaned to us as subreaper)."""
+        leftovers = psutil.Process().children(recursive=True)
+        if leftovers:
+            self.log.warning("ending %d leftover processes: %s", len(leftovers),
+                             " ".join(str(p.pid) for p in leftovers))
+            end_processes(leftovers, timeout=1.0)
+
+
+def exit_status(returncode: int | None) -> int:
+    """A shell-style exit status: a process killed by signal N counts as 128 + N."""
+    if returncode is None:
+        return 1
+    return returncode if returncode >= 0 else 128 - returncode

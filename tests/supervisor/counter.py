@@ -1,0 +1,35 @@
+"""A tiny real module for supervisor tests: publishes a counter on `<prefix>/<name>/count`.
+
+Flags make it misbehave on purpose: slow to configure, or exit with a code after some updates.
+"""
+from __future__ import annotations
+
+import argparse
+import time
+
+from shared.bus.messages import Event
+from shared.module import Module
+
+
+class Counter(Module):
+    name = "counter"
+    period = 0.05
+
+    @classmethod
+    def add_arguments(cls, parser: argparse.ArgumentParser) -> None:
+        parser.add_argument("--configure-delay", type=float, default=0.0, help="seconds spent in configure")
+        parser.add_argument("--exit-after", type=int, default=None, help="updates before exiting")
+        parser.add_argument("--exit-code", type=int, default=0, help="exit code when --exit-after is reached")
+
+    def configure(self, args: argparse.Namespace) -> None:
+        time.sleep(args.configure_delay)      # the slow start being tested
+        self.pub = self.node.publisher(self.key(args.name, "count"), Event)
+
+    def update(self) -> None:
+        self.pub.put(Event(kind="count", source=self.args.name, data={"n": self.updates}, stamp=time.time()))
+        if self.args.exit_after is not None and self.updates + 1 >= self.args.exit_after:
+            raise SystemExit(self.args.exit_code)
+
+
+if __name__ == "__main__":
+    raise SystemExit(Counter.main())
