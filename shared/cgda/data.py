@@ -176,7 +176,7 @@ def _warn_identical(labels: Sequence[str], arrays: Sequence[tuple[np.ndarray, ..
 # ----------------------------------------------------------------------------------- readers
 
 class FileFormat(StrEnum):
-    """On-disk layouts; AUTO picks CSV for a header line, YARP for an integer id column."""
+    """On-disk layouts; AUTO picks CSV for a header line, YARP for a whole-number id column."""
 
     AUTO = "auto"
     YARP = "yarp"
@@ -313,16 +313,24 @@ def read_csv(path: str | Path, columns: Sequence[Column] | None = None) -> Demon
     return Demonstration(data[:, 0], data[:, [1 + c for c in cols]], features, str(path))
 
 
-def _detect(path: Path) -> FileFormat:
-    """CSV if the first data line is not numeric; YARP if its first field is an integer id."""
+def _detect(path: Path, probe: int = 20) -> FileFormat:
+    """CSV if the first data line is not numeric; YARP if the first field of the first
+    `probe` lines is always a whole number (an id, -1 when none); else lab (time first)."""
+    lines: list[str] = []
     with path.open() as f:
-        first = next((line for line in f if line.strip() and not line.startswith("#")), "")
-    if not first:
+        for line in f:
+            if line.strip() and not line.startswith("#"):
+                lines.append(line)
+                if len(lines) == probe:
+                    break
+    if not lines:
         raise DataError(f"{path}: empty file (no samples)")
-    tokens = first.replace(",", " ").split()
-    if "," in first or not all(_is_float(t) for t in tokens):
+    tokens = lines[0].split()
+    if "," in lines[0] or not all(_is_float(t) for t in tokens):
         return FileFormat.CSV
-    return FileFormat.YARP if float(tokens[0]).is_integer() and len(tokens) >= 3 else FileFormat.LAB
+    ids = [line.split()[0] for line in lines]
+    whole = all(_is_float(i) and float(i).is_integer() for i in ids)
+    return FileFormat.YARP if whole and len(tokens) >= 3 else FileFormat.LAB
 
 
 def read_demonstration(path: str | Path, format: FileFormat | str = FileFormat.AUTO,

@@ -244,11 +244,13 @@ class FeatureSelector:
     passes: int = 1
 
     def fit(self, demos: DemonstrationSet) -> FeatureSelector:
-        """Sets matrices_ (M, R, R), passes_, values_, scores_, kept_, discarded_ (names)."""
+        """Sets feature_names_, matrices_ (M, R, R), passes_, values_, scores_, kept_ and
+        discarded_ (names)."""
         demos.require(2, "feature selection")
         if len(demos.features) < 2:
             raise DataError(f"feature selection needs at least 2 features; "
                             f"{demos.sources[0]} has {list(demos.feature_names)}")
+        self.feature_names_ = demos.feature_names
         values = normalize(demos, self.normalization)
         self.matrices_ = np.stack([distance_matrix([v[:, k] for v in values], self.dissimilarity)
                                    for k in range(len(demos.features))])
