@@ -6,4 +6,5 @@ objects:
     shape: sphere
     size: [0.025]
     colour: [255, 220, 0]
+    grip: [0.0, 0.0, 0.03]   # 3 cm out of the hand along the tool's z (approach) axis
     attached_to: leftArm

@@ -54,6 +54,7 @@ class Snapshot:
     held: dict[str, str]                    # object → part
     objects: dict[str, np.ndarray]          # object → position (m), for objects nobody holds
     wall: WallSpec | None
+    grips: dict[str, tuple[float, float, float]]   # object → offset from the tool point, tool frame
 
 
 class DartKinematics:
@@ -66,14 +67,16 @@ class DartKinematics:
                                      for j in p.joints]), self.skel.getBodyNode(p.tool_link))
                        for n, p in robot.parts.items()}
 
-    def tool_points(self, part: str, q_deg: np.ndarray) -> np.ndarray:
+    def tool_points(self, part: str, q_deg: np.ndarray, offset=(0.0, 0.0, 0.0)) -> np.ndarray:
+        """(N, 3) root-frame positions of `offset` (tool frame) at each configuration (deg)."""
         dofs, tool = self._parts[part]
         out = np.empty((len(q_deg), 3))
         q_rad = np.radians(q_deg)
+        offset = np.asarray(offset, float)
         with self._lock:
             for i, q in enumerate(q_rad):
                 self.skel.setPositions(dofs, q)
-                out[i] = tool.getWorldTransform().translation()
+                out[i] = tool.getWorldTransform().multiply(offset)
         return out
 
 
@@ -83,8 +86,10 @@ class DHKinematics:
     def __init__(self, robot: Robot) -> None:
         self.robot = robot
 
-    def tool_points(self, part: str, q_deg: np.ndarray) -> np.ndarray:
-        return fk_batch(self.robot.part(part), q_deg)[:, :3, 3]
+    def tool_points(self, part: str, q_deg: np.ndarray, offset=(0.0, 0.0, 0.0)) -> np.ndarray:
+        """(N, 3) root-frame positions of `offset` (tool frame) at each configuration (deg)."""
+        T = fk_batch(self.robot.part(part), q_deg)
+        return T[:, :3, 3] + T[:, :3, :3] @ np.asarray(offset, float)
 
 
 def choose_kinematics(skeleton: dart.dynamics.Skeleton, robot: Robot, samples: int = 50,
@@ -114,18 +119,25 @@ class Rollout:
         seq = np.concatenate([np.broadcast_to(start, (B, 1, part.dof)), full], axis=1)
         frac = np.arange(1, req.substeps + 1) / req.substeps                       # (S,)
         path = seq[:, :-1, None] + (seq[:, 1:, None] - seq[:, :-1, None]) * frac[:, None]
-        tool = self.kin.tool_points(req.part, path.reshape(-1, part.dof)).reshape(B, T, req.substeps, 3)
-        feature = req.feature or next((o for o, p in snap.held.items() if p == req.part), "tool")
-        if feature == "tool" or snap.held.get(feature) == req.part:
+        held = next((o for o, p in snap.held.items() if p == req.part), None)
+        flat = path.reshape(-1, part.dof)
+        tool = self.kin.tool_points(req.part, flat).reshape(B, T, req.substeps, 3)
+        # the part paints with what it holds, else with its tool point
+        brush = tool if held is None else \
+            self.kin.tool_points(req.part, flat, snap.grips[held]).reshape(B, T, req.substeps, 3)
+        feature = req.feature or held or "tool"
+        if feature == "tool":
             xyz = tool[:, :, -1]
+        elif feature == held:
+            xyz = brush[:, :, -1]
         else:
             xyz = np.broadcast_to(self._fixed_point(feature, snap), (B, T, 3))
         painted, order = np.zeros((B, T)), [[] for _ in range(B)]
         if snap.wall is not None:
             others = self._other_painters(req.part, snap)                          # (K-1, 3)
-            start_tool = self.kin.tool_points(req.part, start[None])
+            start_brush = self.kin.tool_points(req.part, start[None], snap.grips[held] if held else (0, 0, 0))
             for b in range(B):
-                moving = np.concatenate([start_tool, tool[b].reshape(-1, 3)])[:, None]
+                moving = np.concatenate([start_brush, brush[b].reshape(-1, 3)])[:, None]
                 points = np.concatenate([moving, np.broadcast_to(others, (len(moving), *others.shape))], 1)
                 wall = PaintWall(snap.wall)
                 painted[b] = wall.paint_path(points)[1:].reshape(T, req.substeps)[:, -1]
@@ -168,14 +180,15 @@ class Rollout:
     def _fixed_point(self, obj: str, snap: Snapshot) -> np.ndarray:
         if obj in snap.held:                                       # held by another, still part
             holder = snap.held[obj]
-            return self.kin.tool_points(holder, snap.positions[holder][None])[0]
+            return self.kin.tool_points(holder, snap.positions[holder][None], snap.grips[obj])[0]
         return snap.objects[obj]
 
     def _other_painters(self, part: str, snap: Snapshot) -> np.ndarray:
-        names = [n for n in snap.robot.parts if n != part]
-        if not names:
-            return np.zeros((0, 3))
-        return np.array([self.kin.tool_points(n, snap.positions[n][None])[0] for n in names])
+        """(K, 3): the still parts' brushes (held object, else tool point)."""
+        holding = {p: o for o, p in snap.held.items()}
+        return np.array([self.kin.tool_points(n, snap.positions[n][None],
+                                              snap.grips[holding[n]] if n in holding else (0, 0, 0))[0]
+                         for n in snap.robot.parts if n != part]).reshape(-1, 3)
 
 
 def rollout_workers(node: Node, prefix: str = "teoSim") -> list[str]:

@@ -48,7 +48,8 @@ class ObjectSpec(_Spec):
     size: tuple[float, ...]                # box: x y z; sphere: radius; cylinder: radius height
     colour: Colour
     position: Vec3 = (0.0, 0.0, 0.0)
-    attached_to: str | None = None         # a part name: held at that hand's tool point
+    attached_to: str | None = None         # a part name: held in that hand
+    grip: Vec3 = (0.0, 0.0, 0.0)           # where it is held: offset from the tool point, tool frame
 
     @field_validator("size")
     @classmethod

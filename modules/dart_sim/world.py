@@ -16,6 +16,7 @@ import numpy as np
 from shared.robot.model import Part, Robot
 
 from .camera import Primitive
+from .rollout import Snapshot
 from .scene import ObjectSpec, PaintWall, SceneSpec
 
 MODES = ("pos", "vel", "torq")
@@ -78,6 +79,7 @@ class SimWorld:
         self._squares = self._make_wall()
         self.objects: dict[str, dart.dynamics.SimpleFrame] = {}
         self.held: dict[str, str] = {}                # object → part
+        self.grips = {spec.name: spec.grip for spec in scene.objects}
         for spec in scene.objects:
             self.objects[spec.name] = self._make_object(spec)
         self.reset()
@@ -187,6 +189,12 @@ class SimWorld:
         return np.array([self.objects[holders[n]].getWorldTransform().translation() if n in holders
                          else d.tool.getWorldTransform().translation() for n, d in self.parts.items()])
 
+    def snapshot(self) -> Snapshot:
+        """A copy of what a rollout needs, so it never touches the live world."""
+        return Snapshot(self.robot, {n: self.positions(n) for n in self.parts}, dict(self.held),
+                        {n: self.pose(n).copy() for n in self.objects if n not in self.held},
+                        self.wall.spec if self.wall else None, dict(self.grips))
+
     # -- commands (validated first: a refused command moves nothing) ------------------------------
     def command(self, name: str, mode: str, values: np.ndarray, joints: list[int] | None = None) -> None:
         """A drive setpoint: `pos` deg, `vel` deg/s or `torq` N·m for `joints` (all when None)."""
@@ -258,12 +266,14 @@ class SimWorld:
         return self.obj(name).getWorldTransform().translation()
 
     def attach(self, name: str, part: str) -> None:
-        """Puts the object in the part's hand, centred on the tool point."""
+        """Puts the object in the part's hand at its grip offset from the tool point."""
         f, d = self.obj(name), self.part(part)
         if name in self.held:
             raise CommandError(f"{name} is already held by {self.held[name]}")
         f.setParentFrame(d.tool)
-        f.setRelativeTransform(dart.math.Isometry3.Identity())
+        grip = dart.math.Isometry3.Identity()
+        grip.set_translation(np.array(self.grips[name], float))
+        f.setRelativeTransform(grip)
         self.held[name] = part
 
     def detach(self, name: str) -> None:

@@ -91,10 +91,10 @@ def test_sweeping_the_tool_across_a_square_paints_it_once_and_reset_clears(paint
 
 
 def test_objects_attach_detach_and_poses(paint_world: SimWorld) -> None:
-    np.testing.assert_allclose(paint_world.pose("marker"), paint_world.tool_point("rightArm"))
+    np.testing.assert_allclose(paint_world.pose("marker"), held_at(paint_world, "rightArm"), atol=1e-9)
     paint_world.command("rightArm", "pos", np.array([-30.0, 0, 0, 30.0, 0, 0]))
     paint_world.step(1000)
-    np.testing.assert_allclose(paint_world.pose("marker"), paint_world.tool_point("rightArm"), atol=1e-9)
+    np.testing.assert_allclose(paint_world.pose("marker"), held_at(paint_world, "rightArm"), atol=1e-9)
     with pytest.raises(CommandError, match="held by rightArm"):
         paint_world.set_pose("marker", [0.5, 0, 0.5])
     paint_world.detach("marker")
@@ -105,9 +105,14 @@ def test_objects_attach_detach_and_poses(paint_world: SimWorld) -> None:
     paint_world.set_pose("marker", [0.5, 0.1, 0.4])
     np.testing.assert_allclose(paint_world.pose("marker"), [0.5, 0.1, 0.4])
     paint_world.attach("marker", "leftArm")
-    np.testing.assert_allclose(paint_world.pose("marker"), paint_world.tool_point("leftArm"), atol=1e-9)
+    np.testing.assert_allclose(paint_world.pose("marker"), held_at(paint_world, "leftArm"), atol=1e-9)
     for bad in (lambda: paint_world.attach("marker", "rightArm"), lambda: paint_world.detach("nope"),
                 lambda: paint_world.attach("marker", "leftLeg"),
                 lambda: paint_world.set_pose("marker", [np.nan, 0, 0])):
         with pytest.raises(CommandError):
             bad()
+
+
+def held_at(world: SimWorld, part: str) -> np.ndarray:
+    """The marker's grip point: 3 cm along the tool's z axis (paint_wall.yaml)."""
+    return world.part(part).tool.getWorldTransform().multiply(np.array([0.0, 0.0, 0.03]))
