@@ -1,6 +1,133 @@
-"""Command-line entry points of this area (registered on the `cgda` app)."""
+"""`cgda console`, `cgda echo`, `cgda hz`, `cgda pub`: the operator's tools on a live system.
+
+Heavy imports stay inside the commands so that `cgda --help` stays fast.
+"""
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+from typing import Annotated, Optional
+
 import typer
+
+Connect = Annotated[Optional[str], typer.Option(
+    "--connect", help="router endpoint(s), comma-separated (env CGDA_CONNECT; default tcp/127.0.0.1:7447)",
+    show_default=False)]
+Namespace = Annotated[Optional[str], typer.Option(
+    "--namespace", help="Zenoh namespace of the experiment (env CGDA_NAMESPACE)", show_default=False)]
+
+
+def _key(text: str, what: str) -> str:
+    from shared.bus import InvalidKey, validate_key
+    try:
+        return validate_key(text, what)
+    except InvalidKey as exc:
+        raise typer.BadParameter(str(exc)) from None
+
+
+def console(
+    target: Annotated[str, typer.Argument(help="module or device key without /rpc: teoSim/leftArm, "
+                                               "teoSim/leftArm/CartesianControl, dart_sim")],
+    connect: Connect = None,
+    namespace: Namespace = None,
+    command: Annotated[Optional[list[str]], typer.Option(
+        "-c", "--command", help="run this command and exit (repeatable; ';' separates several)",
+        show_default=False)] = None,
+    timeout: Annotated[float, typer.Option(help="seconds to wait for each reply")] = 2.0,
+    history: Annotated[Optional[Path], typer.Option(
+        envvar="CGDA_CONSOLE_HISTORY", help="history file (default ~/.cache/cgda/console_history)",
+        show_default=False)] = None,
+) -> None:
+    """Word commands to a module, as `yarp rpc` sends them: a REPL, or a script from -c or stdin.
+
+    Exit code of a script: 0 when every command answered [ok], 1 at the first [fail], 2 when
+    nobody answers.
+    """
+    from modules.console.connection import client_node, client_settings
+    from modules.console.repl import Console, default_history, prompt_session, rpc_key
+    from shared.bus import InvalidKey
+
+    try:
+        key = rpc_key(target)
+    except InvalidKey as exc:
+        raise typer.BadParameter(str(exc), param_hint="TARGET") from None
+    with client_node("console", client_settings(connect, namespace)) as node:
+        shell = Console(node.client(key, timeout=timeout))
+        if command:
+            raise typer.Exit(shell.run_script(command))
+        if not sys.stdin.isatty():
+            raise typer.Exit(shell.run_script(sys.stdin))
+        shell.interact(prompt_session(history or default_history(), shell.completer))
+
+
+def echo(
+    key: Annotated[str, typer.Argument(help="key expression, e.g. teoSim/leftArm/state or 'tracker/**'")],
+    count: Annotated[Optional[int], typer.Option("--count", "-n", min=1, help="exit after N samples",
+                                                 show_default=False)] = None,
+    json: Annotated[bool, typer.Option("--json", help="one JSON object per sample, arrays in full")] = False,
+    connect: Connect = None,
+    namespace: Namespace = None,
+) -> None:
+    """Print the samples on a key, decoded by their schema."""
+    from modules.console.connection import client_node, client_settings
+    from modules.console.echo import echo as run_echo
+
+    key = _key(key, "KEY")
+    with client_node("echo", client_settings(connect, namespace)) as node:
+        try:
+            run_echo(node.session, key, count, json)
+        except KeyboardInterrupt:
+            pass
+
+
+def hz(
+    key: Annotated[str, typer.Argument(help="key expression to measure")],
+    window: Annotated[float, typer.Option(min=0.01, help="seconds of arrivals the statistics cover")] = 5.0,
+    connect: Connect = None,
+    namespace: Namespace = None,
+) -> None:
+    """Report the rate of samples on a key, with min/max/std of the intervals, once a second."""
+    from modules.console.connection import client_node, client_settings
+    from modules.console.hz import hz as run_hz
+
+    key = _key(key, "KEY")
+    with client_node("hz", client_settings(connect, namespace)) as node:
+        try:
+            run_hz(node.session, key, window)
+        except KeyboardInterrupt:
+            pass
+
+
+def pub(
+    key: Annotated[str, typer.Argument(help="key to publish on, e.g. teoSim/leftArm/command")],
+    schema: Annotated[str, typer.Argument(help="message schema, e.g. cgda.JointCommand (or …/1)")],
+    fields: Annotated[Optional[list[str]], typer.Argument(
+        help="FIELD=VALUE… in YARP words: mode=posd values=\"(10 20 0 0 0 0)\"", show_default=False)] = None,
+    rate: Annotated[float, typer.Option(min=0.001, help="messages per second")] = 10.0,
+    once: Annotated[bool, typer.Option("--once", help="publish one message and exit")] = False,
+    wait: Annotated[float, typer.Option(min=0.0, help="seconds to wait for a subscriber first")] = 2.0,
+    connect: Connect = None,
+    namespace: Namespace = None,
+) -> None:
+    """Publish a message built from the command line, checked against its schema."""
+    from modules.console.connection import client_node, client_settings, fail
+    from modules.console.pub import FieldError, build_message, publish
+
+    key = _key(key, "KEY")
+    given = fields or []
+    try:
+        msg = build_message(schema, given)
+    except FieldError as exc:
+        raise fail(str(exc), 2) from None
+    stamp = "stamp" in msg.__struct_fields__ and not any(f.startswith("stamp=") for f in given)
+    with client_node("pub", client_settings(connect, namespace)) as node:
+        try:
+            publish(node, key, msg, rate, once, wait, stamp)
+        except KeyboardInterrupt:
+            pass
 
 
 def register(app: typer.Typer) -> None:
-    """Adds this area's commands to `app`."""
+    """Adds console, echo, hz and pub to `app`."""
+    for command in (console, echo, hz, pub):
+        app.command()(command)

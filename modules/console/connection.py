@@ -1,0 +1,55 @@
+"""How the command-line tools join a running system: a client session that fails fast.
+
+The tools are clients, not modules: they hold no presence token (so `cgda ls` does not list them),
+they give up on an unreachable router after a few seconds with the endpoint named, and they end
+on SIGTERM as on Ctrl-C, closing their session so no Zenoh thread keeps the process alive.
+"""
+from __future__ import annotations
+
+import signal
+import sys
+from contextlib import contextmanager
+from dataclasses import replace
+from typing import Iterator
+
+import typer
+
+from shared.bus import BusSettings, Node
+from shared.bus.settings import split_endpoints
+
+CONNECT_TIMEOUT = 3.0
+"""Seconds a tool waits for the router before it says so and exits 2."""
+
+NO_ANSWER = 2
+"""Exit code when the bus or the target cannot be reached (1 is a command that failed)."""
+
+
+def client_settings(connect: str | None, namespace: str | None,
+                    connect_timeout: float = CONNECT_TIMEOUT) -> BusSettings:
+    """The CGDA_* environment, overridden by the tool's --connect / --namespace flags."""
+    settings = BusSettings.from_env()
+    if connect:
+        settings = replace(settings, connect=tuple(split_endpoints(connect)))
+    if namespace:
+        settings = replace(settings, namespace=namespace)
+    return replace(settings, connect_timeout=connect_timeout)
+
+
+def fail(text: str, code: int) -> typer.Exit:
+    """Prints `cgda: text` on stderr and returns the Exit to raise."""
+    print(f"cgda: {text}", file=sys.stderr)
+    return typer.Exit(code)
+
+
+@contextmanager
+def client_node(name: str, settings: BusSettings) -> Iterator[Node]:
+    """A session for one tool run; SIGTERM becomes KeyboardInterrupt so cleanup always runs."""
+    signal.signal(signal.SIGTERM, signal.default_int_handler)
+    try:
+        node = Node(name, settings, presence=False)
+    except ConnectionError as exc:
+        raise fail(str(exc), NO_ANSWER) from None
+    try:
+        yield node
+    finally:
+        node.close()
