@@ -227,10 +227,13 @@ class CMAES(Optimizer):
     `patience` defaults to off because λ is small (7 at 3-D): "10 generations" would be only 70
     evaluations. Discrete features (e.g. % painted) give flat populations until the first hit,
     which pycma's tolfun/tolfunhist would take for convergence; they are off, and flat fitness
-    is allowed for `FLAT_ITERATIONS` iterations.
+    is allowed for `FLAT_ITERATIONS` iterations. Convergence is declared at steps below `TOLX`
+    of each range (0.02° for a 200° joint, below encoder resolution) rather than pycma's 1e-11,
+    so a run stuck in a local minimum (e.g. against a joint limit) restarts early.
     """
 
     FLAT_ITERATIONS = 10
+    TOLX = 1e-4
 
     def __init__(self, bounds: Any, seed: int | None = None, *, sigma0: float = 0.3,
                  popsize: int | None = None, x0: Any = None, restarts: int = 3, patience: int | None = None,
@@ -252,7 +255,7 @@ class CMAES(Optimizer):
         options: dict[str, Any] = {
             "bounds": [0.0, 1.0], "seed": np.nan, "verbose": -9, "verb_log": 0, "verb_disp": 0,
             "randn": lambda lam, n: self.rng.standard_normal((lam, n)),
-            "tolflatfitness": self.FLAT_ITERATIONS, "tolfun": 0.0, "tolfunhist": 0.0,
+            "tolflatfitness": self.FLAT_ITERATIONS, "tolfun": 0.0, "tolfunhist": 0.0, "tolx": self.TOLX,
         }
         if popsize is not None:
             options["popsize"] = popsize
