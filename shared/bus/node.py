@@ -12,7 +12,6 @@ import os
 import socket
 import threading
 import time
-from collections import deque
 from itertools import count
 from typing import Any, Callable, Generic, Iterator, NamedTuple, TypeVar
 
@@ -56,17 +55,22 @@ class BurstLog:
 
 
 class Publisher(Generic[T]):
-    """Typed publisher; `latched` keeps the last sample for subscribers that join later."""
+    """Typed publisher; `latched` keeps the last sample for subscribers that join later.
 
-    def __init__(self, node: "Node", key: str, cls: type[T], latched: bool = True) -> None:
+    Samples go out `express` (unbatched) by default: robot state and commands are small and late
+    is worse than chatty; bulk streams may pass express=False to let Zenoh batch.
+    """
+
+    def __init__(self, node: "Node", key: str, cls: type[T], latched: bool = True,
+                 express: bool = True) -> None:
         self.key, self.cls, self._node = key, cls, node
         encoding = zenoh.Encoding(encoding_of(cls))
         if latched:
             self._pub = zext.declare_advanced_publisher(
-                node.session, key, encoding=encoding, cache=zext.CacheConfig(max_samples=1),
-                publisher_detection=True)
+                node.session, key, encoding=encoding, express=express,
+                cache=zext.CacheConfig(max_samples=1), publisher_detection=True)
         else:
-            self._pub = node.session.declare_publisher(key, encoding=encoding)
+            self._pub = node.session.declare_publisher(key, encoding=encoding, express=express)
         self._seq = count()
 
     def put(self, msg: T) -> None:
@@ -95,10 +99,14 @@ def _wait_matching(entity: Any, timeout: float) -> bool:
 
 
 class Subscriber(Generic[T]):
-    """Typed subscriber with a ring buffer: `latest()`, `recv(timeout)`, iteration, or a callback.
+    """Typed subscriber: a ring buffer read with `recv(timeout)` / `next()` / iteration / `latest()`,
+    or, with `on_message`, a callback.
 
-    Samples that do not decode as `cls` are counted in `errors`, logged once per burst and dropped.
-    A callback runs on this subscriber's own thread, never on Zenoh's, so it may use the bus.
+    The ring buffer is Zenoh's own (RingChannel: a slow reader loses the oldest samples, never
+    blocks the network thread) and samples are decoded in the reader's thread, so receiving costs
+    no Python thread hop. A callback runs on the subscriber's Zenoh thread, in order; it may
+    publish (as zenoh's z_pong does) but must not block. Samples that do not decode as `cls` are
+    counted in `errors`, logged once per burst and dropped.
     """
 
     def __init__(self, node: "Node", key: str, cls: type[T], depth: int = 8,
@@ -107,68 +115,62 @@ class Subscriber(Generic[T]):
         self.errors = 0
         self.received = 0
         self._encoding = encoding_of(cls)
-        self._buffer: deque[Received[T]] = deque(maxlen=depth)
         self._last: T | None = None
-        self._ready = threading.Condition()
-        self._closed = False
         self._warn = BurstLog(node.log)
         self._on_message = on_message
-        self._callback_queue: deque[T] = deque(maxlen=max(depth, 64))
-        if on_message is not None:
-            threading.Thread(target=self._dispatch, name=f"sub:{key}", daemon=True).start()
+        handler: Any = self._on_sample if on_message else zenoh.handlers.RingChannel(depth)
         if latched:
             self._sub = zext.declare_advanced_subscriber(
-                node.session, key, self._on_sample,
+                node.session, key, handler,
                 history=zext.HistoryConfig(detect_late_publishers=True, max_samples=1))
         else:
-            self._sub = node.session.declare_subscriber(key, self._on_sample)
-        node._on_close(self._close)
+            self._sub = node.session.declare_subscriber(key, handler)
+        self._channel = None if on_message else self._sub.handler
 
-    def _on_sample(self, sample: zenoh.Sample) -> None:
+    def _decode(self, sample: zenoh.Sample) -> Received[T] | None:
         key = str(sample.key_expr)
         try:
             msg = decode(sample.payload.to_bytes(), self.cls, str(sample.encoding), where=key)
         except DecodeError as exc:
             self.errors += 1
             self._warn(f"dropped a bad sample on {exc} [{self.errors} rejected so far]")
-            return
-        item = Received(key, msg, Header.unpack(sample.attachment.to_bytes() if sample.attachment else None))
-        with self._ready:
-            self.received += 1
-            self._last = msg
-            self._buffer.append(item)
-            if self._on_message is not None:
-                self._callback_queue.append(msg)
-            self._ready.notify_all()
+            return None
+        self.received += 1
+        self._last = msg
+        return Received(key, msg, Header.unpack(sample.attachment.to_bytes() if sample.attachment else None))
 
-    def _dispatch(self) -> None:
-        while True:
-            with self._ready:
-                while not self._callback_queue and not self._closed:
-                    self._ready.wait()
-                if self._closed:
-                    return
-                msg = self._callback_queue.popleft()
+    def _on_sample(self, sample: zenoh.Sample) -> None:
+        item = self._decode(sample)
+        if item is not None:
             try:
-                self._on_message(msg)   # type: ignore[misc]
+                self._on_message(item.msg)   # type: ignore[misc]
             except Exception:  # a bad callback must not kill the stream
                 logging.getLogger(__name__).exception("callback on %s failed", self.key)
 
-    def _close(self) -> None:
-        with self._ready:
-            self._closed = True
-            self._ready.notify_all()
-
     def latest(self) -> T | None:
-        """The newest message received so far, whether or not it was read with recv()."""
+        """The newest message so far; for a ring-buffer subscriber it consumes what is pending."""
+        if self._channel is not None:
+            while self.next(timeout=0) is not None:
+                pass
         return self._last
 
     def next(self, timeout: float | None = None) -> Received[T] | None:
-        """The oldest unread sample with its key and header, or None after `timeout` seconds."""
-        with self._ready:
-            if not self._ready.wait_for(lambda: self._buffer or self._closed, timeout):
+        """The oldest unread sample with its key and header; None after `timeout` s or on close."""
+        if self._channel is None:
+            raise TypeError(f"{self.key}: a callback subscriber has no buffer to read")
+        deadline = None if timeout is None else time.monotonic() + timeout
+        while True:
+            try:
+                sample = self._channel.recv() if deadline is None else self._channel.try_recv()
+            except zenoh.ZError:              # the session closed
                 return None
-            return self._buffer.popleft() if self._buffer else None
+            if sample is not None:
+                if (item := self._decode(sample)) is not None:
+                    return item
+            elif deadline is not None:
+                if time.monotonic() >= deadline:
+                    return None
+                time.sleep(0.0005)            # recv() has no timeout in zenoh-python
 
     def recv(self, timeout: float | None = None) -> T | None:
         item = self.next(timeout)
@@ -233,9 +235,9 @@ class Node:
             self.announce()
 
     # -- streams -------------------------------------------------------------------------------
-    def publisher(self, key: str, cls: type[T], latched: bool = True) -> Publisher[T]:
+    def publisher(self, key: str, cls: type[T], latched: bool = True, express: bool = True) -> Publisher[T]:
         self.keys["pub"].add(validate_key(key))
-        return Publisher(self, key, cls, latched)
+        return Publisher(self, key, cls, latched, express)
 
     def subscriber(self, key: str, cls: type[T], depth: int = 8,
                    on_message: Callable[[T], None] | None = None, latched: bool = True) -> Subscriber[T]:

@@ -72,11 +72,13 @@ def test_latched_publisher_serves_late_joiners(bus: Bus) -> None:
 def test_ring_buffer_keeps_newest(bus: Bus) -> None:
     a, b = bus.node(), bus.node()
     sub = b.subscriber("t/ring", m.Event, depth=4, latched=False)
+    arrived: list[str] = []
+    b.subscriber("t/ring", m.Event, on_message=lambda e: arrived.append(e.text), latched=False)
     pub = a.publisher("t/ring", m.Event, latched=False)
     assert pub.wait_matching(5)
     for i in range(20):
         pub.put(m.Event(kind="n", source="a", text=str(i)))
-    assert wait_until(lambda: sub.received == 20, 5)
+    assert wait_until(lambda: len(arrived) == 20, 5)     # same session: the ring has them too
     assert [e.text for e in iter(lambda: sub.recv(timeout=0.1), None)] == ["16", "17", "18", "19"]
 
 

@@ -1,0 +1,205 @@
+"""Our bus layer against raw zenoh-python, measured side by side in one run.
+
+- 1 kB pub/sub round trip between two processes (p50, p99): raw Zenoh ping/pong vs our
+  Publisher/Subscriber with msgspec codec and header;
+- word RPC round trip: raw `Querier.get` vs our RpcClient.call;
+- a 640×480×3 image stream at 30 Hz for 10 s: rate and drops.
+Prints ratios; the issue's targets are ours/raw ≤ 1.25 at 1 kB and ≥ 30 Hz with no drop.
+
+    .venv/bin/python benchmarks/bus_latency.py [--rounds 2000] [--image-seconds 10]
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import zenoh
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from shared.bus import BusSettings, Node, Vocabulary, messages as m  # noqa: E402
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def raw_config(listen: str | None, connect: str | None) -> zenoh.Config:
+    cfg = zenoh.Config()
+    cfg.insert_json5("mode", '"peer"')
+    cfg.insert_json5("scouting/multicast/enabled", "false")
+    cfg.insert_json5("listen/endpoints", json.dumps([listen] if listen else ["tcp/127.0.0.1:0"]))
+    cfg.insert_json5("connect/endpoints", json.dumps([connect] if connect else []))
+    return cfg
+
+
+# -- the far side of each measurement, run as a separate process -------------------------------
+def pong_raw(endpoint: str) -> None:
+    with zenoh.open(raw_config(None, endpoint)) as s:
+        pub = s.declare_publisher("bench/pong", express=True)
+        s.declare_subscriber("bench/ping", lambda sample: pub.put(sample.payload))
+        s.declare_queryable("bench/rpc", lambda q: q.reply("bench/rpc", q.payload))
+        sys.stdin.read()   # until the parent closes our stdin
+
+
+def pong_ours(endpoint: str) -> None:
+    with Node("pong", BusSettings(connect=(endpoint,))) as node:
+        pub = node.publisher("bench/pong", m.Event, latched=False)
+        node.subscriber("bench/ping", m.Event, on_message=pub.put, latched=False)
+        voc = Vocabulary()
+        voc.add("echo", lambda payload: payload)
+        node.serve("bench/rpc", voc)
+        sys.stdin.read()
+
+
+def percentiles(samples: list[float]) -> tuple[float, float]:
+    a = np.array(samples) * 1e6
+    return float(np.percentile(a, 50)), float(np.percentile(a, 99))
+
+
+def spawn(kind: str, endpoint: str) -> subprocess.Popen[str]:
+    return subprocess.Popen([sys.executable, __file__, "--serve", kind, endpoint], stdin=subprocess.PIPE, text=True)
+
+
+def measure_raw(endpoint: str, rounds: int) -> tuple[list[float], list[float]]:
+    proc = spawn("raw", endpoint)
+    try:
+        with zenoh.open(raw_config(endpoint, None)) as s:
+            sub = s.declare_subscriber("bench/pong", zenoh.handlers.FifoChannel(64))
+            pub = s.declare_publisher("bench/ping", express=True)
+            querier = s.declare_querier("bench/rpc", timeout=5)
+            while not (pub.matching_status.matching and querier.matching_status.matching):
+                time.sleep(0.01)
+            payload = bytes(1024)
+            for _ in range(50):                       # until the pong's publisher sees us
+                pub.put(payload)
+                if sub.try_recv() is not None:
+                    break
+                time.sleep(0.05)
+            while sub.try_recv() is not None:
+                pass
+            rtt = []
+            for i in range(rounds + 200):
+                t0 = time.perf_counter()
+                pub.put(payload)
+                sub.recv()
+                if i >= 200:
+                    rtt.append(time.perf_counter() - t0)
+            rpc = []
+            for i in range(rounds // 4 + 50):
+                t0 = time.perf_counter()
+                list(querier.get(payload=payload))
+                if i >= 50:
+                    rpc.append(time.perf_counter() - t0)
+            return rtt, rpc
+    finally:
+        proc.stdin.close()
+        proc.wait(timeout=10)
+
+
+def measure_ours(endpoint: str, rounds: int) -> tuple[list[float], list[float]]:
+    proc = spawn("ours", endpoint)
+    try:
+        with Node("ping", BusSettings(connect=(), listen=(endpoint,))) as node:
+            sub = node.subscriber("bench/pong", m.Event, depth=64, latched=False)
+            pub = node.publisher("bench/ping", m.Event, latched=False)
+            client = node.client("bench/rpc", timeout=5)
+            msg = m.Event(kind="ping", source="ping", text="x" * 990)    # ≈ 1 kB on the wire
+            assert pub.wait_matching(10)
+            for _ in range(50):
+                pub.put(msg)
+                if sub.recv(timeout=0.05) is not None:
+                    break
+            while sub.recv(timeout=0.01) is not None:
+                pass
+            rtt = []
+            for i in range(rounds + 200):
+                t0 = time.perf_counter()
+                pub.put(msg)
+                sub.recv()
+                if i >= 200:
+                    rtt.append(time.perf_counter() - t0)
+            rpc = []
+            text = "x" * 1000
+            for i in range(rounds // 4 + 50):
+                t0 = time.perf_counter()
+                client.call("echo", text)
+                if i >= 50:
+                    rpc.append(time.perf_counter() - t0)
+            return rtt, rpc
+    finally:
+        proc.stdin.close()
+        proc.wait(timeout=10)
+
+
+def image_stream(seconds: float) -> tuple[float, int, int]:
+    """Publishes 640×480×3 frames at 30 Hz from this process; a second process counts them."""
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    counter = subprocess.Popen([sys.executable, __file__, "--serve", "images", endpoint],
+                               stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+    try:
+        with Node("camera", BusSettings(connect=(), listen=(endpoint,))) as node:
+            pub = node.publisher("bench/rgb", m.Image, latched=False)
+            assert pub.wait_matching(10)
+            time.sleep(0.2)
+            frame = np.random.default_rng(0).integers(0, 255, (480, 640, 3), dtype=np.uint8)
+            sent, t0 = 0, time.monotonic()
+            while (now := time.monotonic()) - t0 < seconds:
+                pub.put(m.Image(width=640, height=480, encoding="rgb8", data=frame, stamp=now))
+                sent += 1
+                time.sleep(max(0.0, t0 + sent / 30.0 - time.monotonic()))
+            time.sleep(0.5)
+        counter.stdin.close()
+        received, first, last = map(float, counter.stdout.read().split())
+        return (received - 1) / (last - first) if received > 1 else 0.0, sent, int(received)
+    finally:
+        counter.wait(timeout=10)
+
+
+def count_images(endpoint: str) -> None:
+    with Node("viewer", BusSettings(connect=(endpoint,))) as node:
+        stamps: list[float] = []
+        node.subscriber("bench/rgb", m.Image, depth=1024, on_message=lambda img: stamps.append(img.stamp),
+                        latched=False)
+        sys.stdin.read()
+        print(len(stamps), stamps[0] if stamps else 0, stamps[-1] if stamps else 0)
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--rounds", type=int, default=2000)
+    p.add_argument("--image-seconds", type=float, default=10.0)
+    p.add_argument("--serve", nargs=2, metavar=("KIND", "ENDPOINT"), help=argparse.SUPPRESS)
+    args = p.parse_args()
+    if args.serve:
+        {"raw": pong_raw, "ours": pong_ours, "images": count_images}[args.serve[0]](args.serve[1])
+        return
+    results = {}
+    for label, fn in (("raw", measure_raw), ("ours", measure_ours), ("raw2", measure_raw), ("ours2", measure_ours)):
+        results[label] = fn(f"tcp/127.0.0.1:{free_port()}", args.rounds)
+    raw_rtt = results["raw"][0] + results["raw2"][0]
+    our_rtt = results["ours"][0] + results["ours2"][0]
+    raw_rpc = results["raw"][1] + results["raw2"][1]
+    our_rpc = results["ours"][1] + results["ours2"][1]
+    (r50, r99), (o50, o99) = percentiles(raw_rtt), percentiles(our_rtt)
+    (q50, q99), (c50, c99) = percentiles(raw_rpc), percentiles(our_rpc)
+    print(f"1 kB pub/sub RTT, µs   raw p50 {r50:7.1f} p99 {r99:7.1f} | ours p50 {o50:7.1f} p99 {o99:7.1f}"
+          f" | ratio p50 {o50 / r50:.2f} p99 {o99 / r99:.2f}")
+    print(f"RPC round trip, µs     raw p50 {q50:7.1f} p99 {q99:7.1f} | ours p50 {c50:7.1f} p99 {c99:7.1f}"
+          f" | ratio p50 {c50 / q50:.2f} p99 {c99 / q99:.2f}")
+    rate, sent, received = image_stream(args.image_seconds)
+    print(f"640×480×3 images       {rate:.1f} Hz received over {args.image_seconds:g} s;"
+          f" sent {sent}, received {received}, dropped {sent - received}")
+
+
+if __name__ == "__main__":
+    main()
