@@ -11,8 +11,9 @@ trajectory it produces) matches the generalized feature trajectory. Three strate
   fitness = distance between the executed and the generalized trajectory up to i (features
   that depend on the past, e.g. % of a wall painted).
 
-The distance is Euclidean (J = ‖X − Y‖, eq. 5.6) or dependent DTW; a point's evolution stops
-as soon as its fitness is below ε. Candidates are evaluated in batches by an injected
+The distance for `full` and `iet` is Euclidean (J = ‖X − Y‖, eq. 5.6) or the thesis's DTW
+(`shared.cgda.dtw`, as in recognition); for `individual` it is the Euclidean distance between
+the two points. A point's evolution stops as soon as its fitness is below ε. Candidates are evaluated in batches by an injected
 `evaluate(joint_trajectories[B, P, dof]) -> feature_trajectories[B, P, F]` (the simulator's
 rollout service, or any kinematic model), so one optimizer batch is one batch of rollouts.
 
@@ -28,8 +29,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-from dtaidistance import dtw_ndim
-
+from shared.cgda.dtw import dtw_independent
 from shared.cgda.optimizers import as_bounds, make_optimizer
 
 Evaluator = Callable[[np.ndarray], np.ndarray]
@@ -45,10 +45,8 @@ def euclidean(executed: np.ndarray, generalized: np.ndarray) -> np.ndarray:
 
 
 def dtw(executed: np.ndarray, generalized: np.ndarray) -> np.ndarray:
-    """Dependent DTW (squared-Euclidean local cost, sqrt of the path sum) for each candidate."""
-    y = np.ascontiguousarray(generalized, dtype=np.double)
-    return np.array([dtw_ndim.distance_fast(np.ascontiguousarray(x, dtype=np.double), y)
-                     for x in executed])
+    """The thesis's DTW, as recognition uses it (eq. 5.5: per-feature normalized cost, summed)."""
+    return np.array([dtw_independent(x, generalized) for x in executed])
 
 
 METRICS: dict[str, Metric] = {"euclidean": euclidean, "dtw": dtw}
@@ -206,24 +204,25 @@ class Execution:
         run = _Run(seed, n, sum(s.evaluations for s in done), progress)
         if self.strategy == "full":
             if not done:
-                yield self._evolve(run, target, 0, np.tile(self.bounds, (n, 1)), lambda X: X.reshape(len(X), n, self.dof))
+                yield self._evolve(run, target, 0, np.tile(self.bounds, (n, 1)),
+                                   lambda X: X.reshape(len(X), n, self.dof), self._metric)
             return
         prefix = np.concatenate([s.joints for s in done]) if done else np.empty((0, self.dof))
         for i in range(len(prefix), n):
             if self.strategy == "individual":
-                step = self._evolve(run, target[i:i + 1], i, self.bounds, lambda X: X[:, None, :])
+                step = self._evolve(run, target[i:i + 1], i, self.bounds, lambda X: X[:, None, :], euclidean)
             else:
                 step = self._evolve(run, target[:i + 1], i, self.bounds,
                                     lambda X: np.concatenate([np.broadcast_to(prefix, (len(X), *prefix.shape)),
-                                                              X[:, None, :]], axis=1))
+                                                              X[:, None, :]], axis=1), self._metric)
                 prefix = np.concatenate([prefix, step.joints])
             yield step
 
     def _evolve(self, run: _Run, generalized: np.ndarray, start: int, bounds: np.ndarray,
-                trajectories: Callable[[np.ndarray], np.ndarray]) -> Step:
+                trajectories: Callable[[np.ndarray], np.ndarray], metric: Metric) -> Step:
         """Evolves the genes of points [start, start + k) (k = genes / dof): each candidate stands
         for the joint trajectory `trajectories(X)`, whose last k points are the ones evolved and
-        whose features are compared with `generalized` (the target over the same points)."""
+        whose features are compared by `metric` with `generalized` (the target over the same points)."""
         t0 = time.perf_counter()
         opt = make_optimizer(self.optimizer, bounds, point_seed(run.seed, start),
                              **{"target": self.epsilon, **self.optimizer_options})
@@ -232,7 +231,7 @@ class Execution:
             X = opt.ask()
             Q = trajectories(X)
             F = self._rollout(Q, generalized.shape[1])
-            f = self._metric(F, generalized)
+            f = metric(F, generalized)
             opt.tell(X, f)
             i = int(np.argmin(np.where(np.isfinite(f), f, np.inf)))
             if f[i] < best_f:

@@ -136,7 +136,8 @@ def test_metrics():
     b = np.array([[0.0], [1.0], [1.0], [2.0]])
     assert euclidean(a, b)[0] == pytest.approx(1.0)
     assert dtw(a, b)[0] == pytest.approx(0.0)       # a time shift costs DTW nothing
-    assert dtw(a + 1.0, b)[0] > 0.0
+    # thesis normalization: L1 path cost / (n + m), summed over features
+    assert dtw(np.ones((1, 2, 2)), np.zeros((2, 2)))[0] == pytest.approx(2 * 2.0 / 4.0)
     assert point_seed(1, 0) != point_seed(1, 1) and point_seed(1, 0) == point_seed(1, 0)
 
 
