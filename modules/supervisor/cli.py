@@ -77,11 +77,12 @@ def ls(
     from rich.console import Console
     from rich.table import Table
 
-    table = Table("module", "pid", "host", "publishes", "subscribes", "serves", box=None)
+    table = Table("module", "pid", "host", "kind", "key", box=None)
     for name, info in sorted(found.items()):
-        keys = info.get("keys", {})
-        table.add_row(name, str(info.get("pid", "?")), str(info.get("host", "?")),
-                      *("\n".join(keys.get(kind, [])) for kind in ("pub", "sub", "rpc")))
+        rows = [(kind, key) for kind in ("pub", "sub", "rpc") for key in info.get("keys", {}).get(kind, [])]
+        first = (name, str(info.get("pid", "?")), str(info.get("host", "?")))
+        for i, (kind, key) in enumerate(rows or [("", "")]):
+            table.add_row(*(first if i == 0 else ("", "", "")), kind, key)
     Console().print(table if found else "no live modules")
 
 

@@ -52,7 +52,10 @@ class Child:
 
 
 class ReadyCheck:
-    """What a module still owes before it counts as started (see `Ready` in the app file)."""
+    """What a module still owes before it counts as started (see `Ready` in the app file).
+
+    A queryable is asked `help` as plain text, which every word RPC answers; any reply, even an
+    error from a typed server, shows that it serves."""
 
     def __init__(self, session: zenoh.Session, spec: ModuleSpec, presence: Presence,
                  wake: threading.Event) -> None:
@@ -73,7 +76,8 @@ class ReadyCheck:
         out = [f"presence @alive/{self._name}"] if self._name and self._name not in self._presence.alive else []
         out += [f"a sample on {key}" for key, seen in self._seen.items() if not seen]
         for key, querier in self._queriers.items():
-            if key not in self._answered and querier.matching_status.matching and any(True for _ in querier.get()):
+            if key not in self._answered and querier.matching_status.matching and \
+                    any(True for _ in querier.get(payload="help", encoding=zenoh.Encoding("text/plain"))):
                 self._answered.add(key)
             if key not in self._answered:
                 out.append(f"an answer on {key}")

@@ -20,10 +20,15 @@ class Counter(Module):
         parser.add_argument("--configure-delay", type=float, default=0.0, help="seconds spent in configure")
         parser.add_argument("--exit-after", type=int, default=None, help="updates before exiting")
         parser.add_argument("--exit-code", type=int, default=0, help="exit code when --exit-after is reached")
+        parser.add_argument("--listen-to", default=None, help="a counter key to subscribe to")
 
     def configure(self, args: argparse.Namespace) -> None:
         time.sleep(args.configure_delay)      # the slow start being tested
         self.pub = self.node.publisher(self.key(args.name, "count"), Event)
+        self.sub = self.node.subscriber(args.listen_to, Event) if args.listen_to else None
+
+    def status(self) -> dict[str, int]:
+        return {"received": self.sub.received if self.sub else 0}
 
     def update(self) -> None:
         self.pub.put(Event(kind="count", source=self.args.name, data={"n": self.updates}, stamp=time.time()))

@@ -1,0 +1,127 @@
+"""Fixtures for supervisor tests: a fresh loopback port and namespace per test, app files written on
+the fly, real supervisor processes (ended at teardown) and a client session on their router."""
+from __future__ import annotations
+
+import signal
+import socket
+import subprocess
+import sys
+import threading
+import time
+import uuid
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable, Iterator
+
+import pytest
+
+from shared.bus import BusSettings, Node
+
+ROOT = Path(__file__).resolve().parents[2]
+COUNTER = Path(__file__).resolve().parent / "counter.py"
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@dataclass(frozen=True)
+class Bus:
+    endpoint: str
+    namespace: str
+
+    def header(self, name: str = "t") -> str:
+        return f"name: {name}\nzenoh: {{listen: '{self.endpoint}', namespace: {self.namespace}}}\n"
+
+    def client(self) -> Node:
+        return Node("tclient", BusSettings(mode="client", connect=(self.endpoint,), listen=(),
+                                           namespace=self.namespace, connect_timeout=3.0), presence=False)
+
+
+@pytest.fixture
+def bus() -> Bus:
+    return Bus(f"tcp/127.0.0.1:{free_port()}", f"t{uuid.uuid4().hex[:10]}")
+
+
+def _counter(name: str, *flags: str) -> str:
+    return "[" + ", ".join(["python", str(COUNTER), "--name", name, "--period", "0.05", *flags]) + "]"
+
+
+@pytest.fixture
+def counter() -> Callable[..., str]:
+    """counter(name, *flags): a YAML flow list running the test counter module as `name`."""
+    return _counter
+
+
+class SupervisorProcess:
+    """`python -m modules.supervisor APP` with its output collected line by line."""
+
+    def __init__(self, app: Path, run_dir: Path) -> None:
+        self.run_dir = run_dir
+        self.proc = subprocess.Popen([sys.executable, "-m", "modules.supervisor", str(app), "--run-dir", str(run_dir)],
+                                     cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        self.lines: list[str] = []
+        self._new = threading.Condition()
+        threading.Thread(target=self._read, daemon=True).start()
+
+    def _read(self) -> None:
+        assert self.proc.stdout is not None
+        for line in self.proc.stdout:
+            with self._new:
+                self.lines.append(line.rstrip("\n"))
+                self._new.notify_all()
+
+    @property
+    def output(self) -> str:
+        return "\n".join(self.lines)
+
+    def wait_for(self, text: str, timeout: float = 10.0) -> int:
+        """Index of the first output line containing `text`; fails with the whole output otherwise."""
+        def found() -> int | None:
+            return next((i for i, line in enumerate(self.lines) if text in line), None)
+        with self._new:
+            if not self._new.wait_for(lambda: found() is not None or self.proc.poll() is not None, timeout):
+                pytest.fail(f"no line with {text!r} within {timeout} s:\n{self.output}")
+        index = found()
+        if index is None:
+            time.sleep(0.2)   # the reader may still be draining the last lines of an exited process
+            index = found()
+        if index is None:
+            pytest.fail(f"supervisor exited ({self.proc.returncode}) without {text!r}:\n{self.output}")
+        return index
+
+    def index(self, text: str) -> int:
+        return next(i for i, line in enumerate(self.lines) if text in line)
+
+    def wait_exit(self, timeout: float = 15.0) -> int:
+        try:
+            return self.proc.wait(timeout)
+        except subprocess.TimeoutExpired:
+            pytest.fail(f"supervisor still running after {timeout} s:\n{self.output}")
+
+    def end(self) -> None:
+        if self.proc.poll() is None:
+            self.proc.send_signal(signal.SIGINT)
+            try:
+                self.proc.wait(15)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                self.proc.wait()
+
+
+@pytest.fixture
+def supervise(tmp_path: Path, bus: Bus) -> Iterator[Callable[[str], SupervisorProcess]]:
+    """supervise(modules_yaml) writes an app on this test's bus and starts a supervisor on it."""
+    started: list[SupervisorProcess] = []
+
+    def start(body: str) -> SupervisorProcess:
+        app = tmp_path / f"app{len(started)}.yaml"
+        app.write_text(bus.header() + body)
+        started.append(SupervisorProcess(app, tmp_path / f"run{len(started)}"))
+        return started[-1]
+
+    yield start
+    for run in started:
+        run.end()
