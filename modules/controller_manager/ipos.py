@@ -38,7 +38,7 @@ OPMODE = {"idl": 0, "pos": 1, "vel": 3, "posd": 8, "torq": -5}
 CW_SHUTDOWN, CW_SWITCH_ON, CW_ENABLE, CW_DISABLE_VOLTAGE, CW_QUICK_STOP = 0x06, 0x07, 0x0F, 0x00, 0x02
 CW_NEW_SETPOINT, CW_CHANGE_IMMEDIATELY, CW_FAULT_RESET = 0x10, 0x20, 0x80
 
-SAMPLING_PERIOD = 0.001     # s, the drive's control loop period (speed/accel units)
+SAMPLING_PERIOD = 0.001     # s, the emulated drive's control loop (Drive.sampling_period on the master)
 FIXED_16_16 = 65536.0
 CURRENT_FULL_SCALE = 65520.0
 
@@ -137,14 +137,14 @@ class DriveUnits:
 
     def speed(self, deg_per_s: float) -> int:
         """deg/s → counts/sample in 16.16 fixed point (signed; reverse applied)."""
-        return int(round(deg_per_s * self.counts_per_degree * SAMPLING_PERIOD * FIXED_16_16))
+        return int(round(deg_per_s * self.counts_per_degree * self.drive.sampling_period * FIXED_16_16))
 
     def degrees_per_second(self, speed_iu: int | float) -> float:
-        return speed_iu / (self.counts_per_degree * SAMPLING_PERIOD * FIXED_16_16)
+        return speed_iu / (self.counts_per_degree * self.drive.sampling_period * FIXED_16_16)
 
     def acceleration(self, deg_per_s2: float) -> int:
         """deg/s² → counts/sample² in 16.16 fixed point (magnitude, as the profile takes it)."""
-        return int(round(abs(deg_per_s2 * self.counts_per_degree) * SAMPLING_PERIOD**2 * FIXED_16_16))
+        return int(round(abs(deg_per_s2 * self.counts_per_degree) * self.drive.sampling_period**2 * FIXED_16_16))
 
     def current_iu(self, amperes: float) -> int:
         return int(round(amperes * CURRENT_FULL_SCALE / (2.0 * self.drive.peak_current)))

@@ -93,6 +93,9 @@ class Backend(ABC):
     def set_ref_acceleration(self, j: int, acceleration: float) -> None:
         """Profile acceleration (deg/s²) for `pos` moves of joint `j`."""
 
+    def update(self) -> None:
+        """Called every control period; back ends that generate motion themselves do it here."""
+
     @abstractmethod
     def faults(self) -> dict[int, str]:
         """Faulted joints and why; commands to them are refused until cleared."""
@@ -121,7 +124,8 @@ class Backend(ABC):
         self._write(Mode(mode), vals, idx)
 
     def check_limits(self, mode: Mode, values: np.ndarray, joints: list[int]) -> None:
-        """Raise LimitError for a position outside [lower, upper] or a speed above max_velocity."""
+        """Raise LimitError for a position outside [lower, upper], a speed above max_velocity or a
+        torque above max_torque."""
         for v, j in zip(values, joints):
             joint = self.joints[j]
             if mode in (Mode.POS, Mode.POSD) and not joint.within(v):
@@ -130,6 +134,8 @@ class Backend(ABC):
             if mode == Mode.VEL and abs(v) > joint.max_velocity:
                 raise LimitError(f"joint {j} ({joint.name}): {v:g} deg/s beyond "
                                  f"±{joint.max_velocity:g}")
+            if mode == Mode.TORQ and joint.max_torque > 0 and abs(v) > joint.max_torque:
+                raise LimitError(f"joint {j} ({joint.name}): {v:g} N·m beyond ±{joint.max_torque:g}")
 
     def __enter__(self) -> Backend:
         self.open()

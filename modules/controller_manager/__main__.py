@@ -1,0 +1,3 @@
+from modules.controller_manager.module import ControllerManager
+
+raise SystemExit(ControllerManager.main())

@@ -1,0 +1,144 @@
+"""Simulator back end: the simulator's hardware keys `<prefix>/hw/<part>/state|setpoint`.
+
+The simulator offers what a drive offers: a position servo (`pos`, velocity-bounded), velocity
+and torque. This back end maps the control-board modes onto them: `posd` → servo setpoints as
+given; `pos` → a trapezoidal profile (reference speed and acceleration) generated here and sent
+as servo setpoints every `update()`, as a drive's profile-position mode would; `vel` and `torq`
+→ the same simulator modes; `idl` → zero torque. The hardware state is faulted when it goes
+stale (simulator gone or paused) for more than `state_timeout`.
+"""
+from __future__ import annotations
+
+import threading
+import time
+from collections.abc import Sequence
+
+import numpy as np
+
+from modules.controller_manager.backends.base import Backend, BackendError, JointReading, Mode
+from modules.controller_manager.profile import trapezoid_step
+from shared.bus import Node, join, messages as msg
+from shared.robot.model import Joint
+
+HW_MODE = {Mode.POS: "pos", Mode.POSD: "pos", Mode.VEL: "vel", Mode.TORQ: "torq", Mode.IDL: "torq"}
+
+
+class SimBackend(Backend):
+    """One part of the simulated robot, reached over the bus."""
+
+    kind = "sim"
+
+    def __init__(self, joints: Sequence[Joint], node: Node, part: str, prefix: str = "teoSim",
+                 ref_speed: float = 10.0, ref_acceleration: float = 10.0, state_timeout: float = 0.5,
+                 open_timeout: float = 10.0) -> None:
+        super().__init__(joints)
+        self.node, self.part = node, part
+        self.state_key, self.setpoint_key = join(prefix, "hw", part, "state"), join(prefix, "hw", part, "setpoint")
+        self.state_timeout, self.open_timeout = state_timeout, open_timeout
+        self.modes = [Mode.POS] * self.dof
+        self.ref_speed = np.full(self.dof, float(ref_speed))
+        self.ref_acceleration = np.full(self.dof, float(ref_acceleration))
+        self._lock = threading.Lock()
+        self._profile_pos = np.zeros(self.dof)      # where the pos-mode profile is (deg)
+        self._profile_vel = np.zeros(self.dof)
+        self._profile_target = np.zeros(self.dof)
+        self._last_update = time.monotonic()
+        self._received_at = 0.0
+        self._sub = None
+        self._pub = None
+
+    def open(self) -> None:
+        self._sub = self.node.subscriber(self.state_key, msg.JointState, depth=1, on_message=self._on_state)
+        self._pub = self.node.publisher(self.setpoint_key, msg.JointCommand, latched=False)
+        deadline = time.monotonic() + self.open_timeout
+        while self._sub.latest() is None:
+            if time.monotonic() > deadline:
+                raise BackendError(f"no hardware state on {self.state_key} within {self.open_timeout:g} s "
+                                   "(is the simulator running with this prefix and namespace?)")
+            time.sleep(0.01)
+        self._pub.wait_matching(self.open_timeout)
+        state = self._sub.latest()
+        if len(state.position) != self.dof:
+            raise BackendError(f"{self.state_key} has {len(state.position)} joints, the robot file {self.dof}")
+        with self._lock:
+            self._profile_pos = np.asarray(state.position, float).copy()
+            self._profile_target = self._profile_pos.copy()
+        self._send("pos", self._profile_pos, list(range(self.dof)))
+
+    def _on_state(self, state: msg.JointState) -> None:
+        if len(state.position) == self.dof and np.all(np.isfinite(state.position)):
+            self._received_at = time.monotonic()
+
+    def _state(self) -> msg.JointState:
+        state = self._sub.latest() if self._sub else None
+        if state is None:
+            raise BackendError(f"{self.state_key}: back end not open")
+        return state
+
+    def read(self) -> JointReading:
+        s = self._state()
+        zeros = np.zeros(self.dof)
+        return JointReading(position=np.asarray(s.position, float),
+                            velocity=np.asarray(s.velocity, float) if len(s.velocity) == self.dof else zeros,
+                            torque=np.asarray(s.torque, float) if len(s.torque) == self.dof else zeros,
+                            modes=list(self.modes), stamp=s.stamp, faults=self.faults())
+
+    def set_mode(self, j: int, mode: Mode) -> None:
+        mode = Mode(mode)
+        here = float(self._state().position[j])
+        with self._lock:
+            self.modes[j] = mode
+            self._profile_pos[j] = self._profile_target[j] = here
+            self._profile_vel[j] = 0.0
+        if mode in (Mode.POS, Mode.POSD):
+            self._send("pos", [here], [j])
+        else:
+            self._send(HW_MODE[mode], [0.0], [j])
+
+    def _write(self, mode: Mode, values: np.ndarray, joints: list[int]) -> None:
+        for j in joints:
+            if self.modes[j] != mode:
+                raise BackendError(f"joint {j} ({self.joints[j].name}) is in {self.modes[j].value}, not {mode.value}")
+        if mode == Mode.POS:
+            with self._lock:
+                self._profile_target[joints] = values
+            return
+        self._send(HW_MODE[mode], values, joints)
+
+    def update(self) -> None:
+        """Advance the `pos`-mode profiles and send their servo setpoints."""
+        now = time.monotonic()
+        dt, self._last_update = min(now - self._last_update, 0.1), now
+        with self._lock:
+            active = [j for j, m in enumerate(self.modes) if m == Mode.POS]
+            if not active:
+                return
+            pos, vel = trapezoid_step(self._profile_pos, self._profile_vel, self._profile_target,
+                                      self.ref_speed, self.ref_acceleration, dt)
+            self._profile_pos[active], self._profile_vel[active] = pos[active], vel[active]
+            values = self._profile_pos[active].copy()
+        if not self.faults():
+            self._send("pos", values, active)
+
+    def _send(self, hw_mode: str, values: Sequence[float] | np.ndarray, joints: list[int]) -> None:
+        if self._pub is None:
+            raise BackendError(f"{self.setpoint_key}: back end not open")
+        self._pub.put(msg.JointCommand(mode=hw_mode, values=np.asarray(values, float), joints=joints,
+                                       stamp=time.time()))
+
+    def set_ref_speed(self, j: int, speed: float) -> None:
+        self.ref_speed[j] = min(abs(speed), self.joints[j].max_velocity)
+
+    def set_ref_acceleration(self, j: int, acceleration: float) -> None:
+        self.ref_acceleration[j] = abs(acceleration)
+
+    def faults(self) -> dict[int, str]:
+        age = time.monotonic() - self._received_at
+        if self._received_at and age > self.state_timeout:
+            return {j: f"no hardware state on {self.state_key} for {age:.2f} s" for j in range(self.dof)}
+        return {}
+
+    def close(self) -> None:
+        """Leave the joints holding where they are (the simulator keeps its last servo setpoints)."""
+        if self._pub is not None and self._sub is not None and self._sub.latest() is not None and not self.faults():
+            self._send("pos", self._state().position, list(range(self.dof)))

@@ -1,0 +1,342 @@
+"""One part's control board, as TEO's controlBoard_nws_yarp over its drivers: modes, limits,
+watchdog, the 100 Hz state stream and the joint RPC vocabulary.
+
+Keys: `<prefix>/<part>/state` (JointState every update), `<prefix>/<part>/command` (streamed
+JointCommand), `<prefix>/<part>/rpc` (TEO's joint vocabulary, `help` lists it).
+
+Limits policy, on every path (RPC, stream, controllers): a position target outside the soft
+limits, a velocity above the joint's max velocity or a torque above its max torque is
+**refused** ([fail] over RPC, counted in `rejected` on the stream), never clamped. Streamed
+`posd` setpoints are additionally rate-limited to the max velocity, so a jump in the stream
+becomes a bounded-speed move. The back end re-checks every value, so nothing out of range
+reaches hardware.
+
+Watchdog: when joints driven by the command stream get no command for `watchdog` seconds
+(100 ms), they hold position: `posd` joints freeze their setpoint, `vel`/`torq` joints switch
+to `posd` at the measured position. RPC commands are one-shot and not watched.
+"""
+from __future__ import annotations
+
+import logging
+import threading
+import time
+from abc import ABC, abstractmethod
+from collections import deque
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from modules.controller_manager.backends.base import Backend, BackendError, JointReading, Mode
+from shared.bus import Node, RpcError, Vocabulary, join, messages as msg
+
+log = logging.getLogger(__name__)
+
+
+class Controller(ABC):
+    """A controller loaded on top of a part (gravity or friction compensation, …)."""
+
+    name: str = "controller"
+
+    @abstractmethod
+    def torques(self, reading: JointReading) -> np.ndarray:
+        """Feed-forward joint torques (N·m), added to the references of joints in `torq` mode."""
+
+
+class ControlBoard:
+    """Modes, limits, watchdog and streams of one part over one back end."""
+
+    def __init__(self, node: Node, prefix: str, part: str, backend: Backend, watchdog: float = 0.1,
+                 done_tolerance: float = 0.2) -> None:
+        self.node, self.part, self.backend = node, part, backend
+        self.joints = backend.joints
+        self.dof = backend.dof
+        self.names = [j.name for j in self.joints]
+        self.base_key = join(prefix, part)
+        self.watchdog, self.done_tolerance = watchdog, done_tolerance
+        self.controllers: list[Controller] = []
+        self.rejected = 0              # stream commands refused
+        self.watchdog_trips = 0
+        self._lock = threading.RLock()
+        self._stream_joints: set[int] = set()
+        self._last_stream = 0.0
+        self._inbox: deque[tuple[float, msg.JointCommand]] = deque(maxlen=64)
+        self._last_update = time.monotonic()
+        self._warned: dict[str, float] = {}
+        self.vocabulary = Vocabulary()
+
+    # -- life --------------------------------------------------------------------------------
+    def open(self) -> None:
+        self.backend.open()
+        reading = self.backend.read()
+        self.modes = list(reading.modes)
+        self.pos_target = reading.position.copy()
+        self.posd_target = reading.position.copy()
+        self.posd_setpoint = reading.position.copy()
+        self.torque_ref = np.zeros(self.dof)
+        self.reading = reading
+        self._state = self.node.publisher(join(self.base_key, "state"), msg.JointState)
+        self._commands = self.node.subscriber(join(self.base_key, "command"), msg.JointCommand,
+                                              depth=16, on_message=self._on_command, latched=False)
+        self._fill_vocabulary()
+        self.node.serve(join(self.base_key, "rpc"), self.vocabulary)
+
+    def close(self) -> None:
+        with self._lock:
+            self.backend.close()
+
+    def add_controller(self, controller: Controller) -> None:
+        with self._lock:
+            self.controllers.append(controller)
+
+    # -- the periodic step ---------------------------------------------------------------------
+    def update(self) -> None:
+        """One control period: back-end step, watchdog, posd rate limit, torques, state."""
+        with self._lock:
+            now = time.monotonic()
+            dt, self._last_update = min(now - self._last_update, 0.05), now
+            try:
+                self._apply_stream()
+                self.backend.update()
+                self.reading = reading = self.backend.read()
+                if self._stream_joints and now - self._last_stream > self.watchdog:
+                    self._trip_watchdog(reading)
+                faulted = reading.faults
+                posd = [j for j in range(self.dof) if self.modes[j] == Mode.POSD and j not in faulted]
+                if posd:
+                    vmax = self.backend.max_velocity[posd] * dt
+                    step = np.clip(self.posd_target[posd] - self.posd_setpoint[posd], -vmax, vmax)
+                    if np.any(step != 0):
+                        self.posd_setpoint[posd] += step
+                        self.backend.write(Mode.POSD, self.posd_setpoint[posd], posd)
+                torq = [j for j in range(self.dof) if self.modes[j] == Mode.TORQ and j not in faulted]
+                if torq:
+                    total = self.torque_ref.copy()
+                    for controller in self.controllers:
+                        total += np.asarray(controller.torques(reading), float)
+                    self.backend.write(Mode.TORQ, total[torq], torq)
+            except BackendError as exc:
+                self._warn("update", f"{self.base_key}: {exc}")
+                return
+            self._state.put(msg.JointState(names=self.names, position=reading.position,
+                                           velocity=reading.velocity, torque=reading.torque,
+                                           mode=[m.value for m in self.modes], stamp=reading.stamp))
+
+    def _trip_watchdog(self, reading: JointReading) -> None:
+        joints = sorted(self._stream_joints)
+        self._stream_joints.clear()
+        self.watchdog_trips += 1
+        for j in joints:
+            if self.modes[j] == Mode.POSD:
+                self.posd_target[j] = self.posd_setpoint[j]
+            elif self.modes[j] in (Mode.VEL, Mode.TORQ):
+                self._set_mode(j, Mode.POSD)
+        log.warning("%s: command stream silent for > %g s; joints %s hold position",
+                    self.base_key, self.watchdog, joints)
+
+    def _warn(self, what: str, text: str) -> None:
+        now = time.monotonic()
+        if now - self._warned.get(what, 0.0) > 1.0:
+            self._warned[what] = now
+            log.warning("%s", text)
+
+    # -- commands shared by RPC and the stream ---------------------------------------------------
+    def _joints(self, joints: Sequence[int] | None) -> list[int]:
+        if joints is None:
+            return list(range(self.dof))
+        out = []
+        for j in joints:
+            if isinstance(j, bool) or not isinstance(j, (int, np.integer)) or not 0 <= j < self.dof:
+                raise RpcError(f"{self.base_key}: joint {j!r} is not an index in 0..{self.dof - 1}")
+            out.append(int(j))
+        if len(set(out)) != len(out):
+            raise RpcError(f"{self.base_key}: joint indices {out} repeat")
+        return out
+
+    def _values(self, values: Any, joints: list[int]) -> np.ndarray:
+        try:
+            vals = np.asarray(values, dtype=float).reshape(-1)
+        except (TypeError, ValueError):
+            raise RpcError(f"{self.base_key}: values {values!r} are not numbers") from None
+        if len(vals) != len(joints):
+            raise RpcError(f"{self.base_key}: {len(vals)} values for {len(joints)} joints")
+        return vals
+
+    def command(self, mode: Mode | str, values: Any, joints: Sequence[int] | None = None) -> None:
+        """Apply references in `mode` to `joints` (all when None); raise RpcError if refused."""
+        try:
+            mode = Mode(mode)
+        except ValueError:
+            raise RpcError(f"{self.base_key}: unknown mode {mode!r}; modes: "
+                           f"{', '.join(m.value for m in Mode)}") from None
+        idx = self._joints(joints)
+        vals = self._values(values, idx)
+        with self._lock:
+            for j in idx:
+                if self.modes[j] != mode:
+                    raise RpcError(f"{self.base_key}: joint {j} ({self.names[j]}) is in {self.modes[j].value} "
+                                   f"mode, not {mode.value}; use 'set icmd cmod {j} {mode.value}'")
+            faulted = self.backend.faults()
+            try:
+                if mode == Mode.IDL:
+                    raise RpcError(f"{self.base_key}: idl takes no references")
+                if bad := [j for j in idx if j in faulted]:
+                    raise RpcError(f"{self.base_key}: joint {bad[0]} ({self.names[bad[0]]}) is faulted: "
+                                   f"{faulted[bad[0]]}")
+                self.backend.check_limits(mode, vals, idx)
+                if mode == Mode.POSD:
+                    self.posd_target[idx] = vals
+                elif mode == Mode.TORQ:
+                    self.torque_ref[idx] = vals
+                else:
+                    self.backend.write(mode, vals, idx)
+                    if mode == Mode.POS:
+                        self.pos_target[idx] = vals
+            except BackendError as exc:
+                raise RpcError(f"{self.base_key}: {exc}") from None
+
+    def _on_command(self, cmd: msg.JointCommand) -> None:
+        """Zenoh's thread must not block: commands wait for the next control period."""
+        self._inbox.append((time.monotonic(), cmd))
+
+    def _apply_stream(self) -> None:
+        while self._inbox:
+            arrived, cmd = self._inbox.popleft()
+            try:
+                self.command(cmd.mode, cmd.values, cmd.joints)
+            except RpcError as exc:
+                self.rejected += 1
+                self._warn("stream", f"refused a command on {self.base_key}/command: {exc} "
+                                     f"[{self.rejected} refused so far]")
+                continue
+            self._stream_joints.update(self._joints(cmd.joints))
+            self._last_stream = max(self._last_stream, arrived)
+
+    def _set_mode(self, j: int, mode: Mode) -> None:
+        self.backend.set_mode(j, mode)
+        here = float(self.backend.read().position[j])
+        self.modes[j] = mode
+        self.pos_target[j] = self.posd_target[j] = self.posd_setpoint[j] = here
+        self.torque_ref[j] = 0.0
+        self._stream_joints.discard(j)
+
+    def set_mode(self, j: int, mode: str) -> None:
+        (j,) = self._joints([j])
+        try:
+            mode = Mode(mode)
+        except ValueError:
+            raise RpcError(f"unknown mode {mode!r}; modes: {', '.join(m.value for m in Mode)}") from None
+        with self._lock:
+            try:
+                self._set_mode(j, mode)
+            except BackendError as exc:
+                raise RpcError(f"{self.base_key}: {exc}") from None
+
+    def motion_done(self, j: int) -> bool:
+        with self._lock:
+            if self.modes[j] != Mode.POS:
+                return True
+            r = self.reading
+            return bool(abs(r.position[j] - self.pos_target[j]) <= self.done_tolerance and abs(r.velocity[j]) < 1.0)
+
+    def stop(self, joints: Sequence[int] | None = None) -> None:
+        """Hold the measured position on `joints` in whatever position-like mode they are in."""
+        with self._lock:
+            here = self.backend.read().position
+            for j in self._joints(joints):
+                if self.modes[j] == Mode.POS:
+                    self.command(Mode.POS, [float(np.clip(here[j], self.joints[j].lower, self.joints[j].upper))], [j])
+                elif self.modes[j] == Mode.POSD:
+                    self.posd_target[j] = self.posd_setpoint[j]
+                elif self.modes[j] == Mode.VEL:
+                    self.command(Mode.VEL, [0.0], [j])
+
+    # -- RPC vocabulary (TEO's joint-level console, yarp-devices/YARP vocabs) -------------------------
+    def _fill_vocabulary(self) -> None:
+        v = self.vocabulary
+        one, all_ = "J V", "(V0 V1 …)"
+
+        def per_joint(getter):  # noqa: ANN001, ANN202
+            return lambda j: getter()[self._joints([j])[0]]
+
+        def set_one(mode: Mode):  # noqa: ANN202
+            return lambda j, value: self._ok(self.command(mode, [value], [j]))
+
+        def set_all(mode: Mode):  # noqa: ANN202
+            return lambda values: self._ok(self.command(mode, values))
+
+        encs = lambda: self.backend.read().position.tolist()          # noqa: E731
+        v.add("get axes", lambda: self.dof, help="number of joints")
+        v.add("get encs", encs, help="joint positions (deg)")
+        v.add("get enc", per_joint(encs), help="joint J position (deg)", args="J")
+        v.add("get encvs", lambda: self.backend.read().velocity.tolist(), help="joint velocities (deg/s)")
+        v.add("get trqs", lambda: self.backend.read().torque.tolist(), help="joint torques (N·m)")
+        v.add("get trq", per_joint(lambda: self.backend.read().torque.tolist()), help="joint J torque (N·m)", args="J")
+        v.add("get icmd cmds", lambda: [m.value for m in self.modes], help="control modes of all joints")
+        v.add("get icmd cmod", per_joint(lambda: [m.value for m in self.modes]), help="control mode of J", args="J")
+        v.add("set icmd cmod", lambda j, mode: self._ok(self.set_mode(j, str(mode))),
+              help="set icmd cmod J pos|vel|posd|torq|idl", args="J MODE")
+        v.add("set icmd cmds", self._set_modes, help="one mode per joint", args="(M0 M1 …)")
+        v.add("set pos", set_one(Mode.POS), help="move joint J to V deg (pos mode, ref speed/accel)", args=one)
+        v.add("set poss", set_all(Mode.POS), help="move all joints (deg, pos mode)", args=all_)
+        v.add("set rel", lambda j, dv: self._ok(self.command(Mode.POS, [self.pos_target[self._joints([j])[0]] + float(dv)], [j])),
+              help="move joint J by V deg (pos mode)", args=one)
+        v.add("set posd", set_one(Mode.POSD), help="position direct: joint J to V deg (posd mode)", args=one)
+        v.add("set posds", set_all(Mode.POSD), help="position direct for all joints (deg)", args=all_)
+        v.add("set vmo", set_one(Mode.VEL), help="velocity move: joint J at V deg/s (vel mode)", args=one)
+        v.add("set vmos", set_all(Mode.VEL), help="velocity move for all joints (deg/s)", args=all_)
+        v.add("set torq ref", set_one(Mode.TORQ), help="torque reference J V (N·m, torq mode)", args=one)
+        v.add("set torq refs", set_all(Mode.TORQ), help="torque references for all joints (N·m)", args=all_)
+        v.add("get torq refs", lambda: self.torque_ref.tolist(), help="torque references (N·m)")
+        v.add("set vel", lambda j, s: self._ok(self._ref(self.backend.set_ref_speed, j, s, "ref speed")),
+              help="reference speed of J for pos moves (deg/s)", args=one)
+        v.add("set vels", lambda values: self._ok(self._refs(self.backend.set_ref_speed, values, "ref speed")),
+              help="reference speeds for pos moves (deg/s)", args=all_)
+        v.add("set acc", lambda j, a: self._ok(self._ref(self.backend.set_ref_acceleration, j, a, "ref acceleration")),
+              help="reference acceleration of J (deg/s²)", args=one)
+        v.add("set accs", lambda values: self._ok(self._refs(self.backend.set_ref_acceleration, values, "ref acceleration")),
+              help="reference accelerations (deg/s²)", args=all_)
+        v.add("get done", lambda j: self.motion_done(self._joints([j])[0]), help="pos move of J finished?", args="J")
+        v.add("get dons", lambda: all(self.motion_done(j) for j in range(self.dof)), help="all pos moves finished?")
+        v.add("set stop", lambda j: self._ok(self.stop([j])), help="stop joint J where it is", args="J")
+        v.add("set stos", lambda: self._ok(self.stop()), help="stop all joints where they are")
+        v.add("get llim", lambda j: [self.joints[self._joints([j])[0]].lower, self.joints[self._joints([j])[0]].upper],
+              help="soft position limits of J (deg)", args="J")
+        v.add("get vlim", lambda j: [0.0, self.joints[self._joints([j])[0]].max_velocity],
+              help="velocity limits of J (deg/s)", args="J")
+        v.add("get faults", lambda: {str(k): t for k, t in self.backend.faults().items()}, help="faulted joints")
+        v.add("get names", lambda: list(self.names), help="joint names")
+
+    @staticmethod
+    def _ok(_: object = None) -> str:
+        return "ok"
+
+    def _ref(self, setter, j: int, value: Any, what: str) -> None:  # noqa: ANN001
+        (j,) = self._joints([j])
+        (val,) = self._values([value], [j])
+        if not np.isfinite(val) or val <= 0:
+            raise RpcError(f"{self.base_key}: {what} of joint {j} must be a positive number, got {value!r}")
+        if what == "ref speed" and val > self.joints[j].max_velocity:
+            raise RpcError(f"{self.base_key}: {what} {val:g} of joint {j} ({self.names[j]}) beyond "
+                           f"its max velocity {self.joints[j].max_velocity:g} deg/s")
+        with self._lock:
+            try:
+                setter(j, val)
+            except BackendError as exc:
+                raise RpcError(f"{self.base_key}: {exc}") from None
+
+    def _refs(self, setter, values: Any, what: str) -> None:  # noqa: ANN001
+        vals = self._values(values, list(range(self.dof)))
+        for j, val in enumerate(vals):
+            self._ref(setter, j, val, what)
+
+    def _set_modes(self, modes: Any) -> str:
+        if not isinstance(modes, list) or len(modes) != self.dof:
+            raise RpcError(f"{self.base_key}: give {self.dof} modes, e.g. (pos pos pos pos pos pos)")
+        for j, mode in enumerate(modes):
+            self.set_mode(j, str(mode))
+        return "ok"
+
+    def status(self) -> dict[str, Any]:
+        return {"modes": [m.value for m in self.modes], "faults": self.backend.faults(),
+                "rejected": self.rejected, "watchdog_trips": self.watchdog_trips, "backend": self.backend.kind}

@@ -1,0 +1,141 @@
+"""Control board and Cartesian control on the sim back end, over real Zenoh and a real DART world."""
+from __future__ import annotations
+
+import threading
+import time
+from collections.abc import Iterator
+
+import numpy as np
+import pytest
+
+from modules.controller_manager.backends import JointReading, make_backend
+from modules.controller_manager.cartesian import CartesianControl
+from modules.controller_manager.control_board import ControlBoard, Controller
+from shared.bus import RpcError, messages as msg
+from shared.robot import fk, load_robot, matrix_to_pose
+from tests.controller.hw_sim import SimHardware
+from tests.support import Bus, wait_until
+
+pytestmark = pytest.mark.timeout(60)
+ARM = load_robot("teo").part("leftArm")
+
+
+class Rig:
+    """Simulated hardware + a control board (and Cartesian server) updated at 100 Hz + a client."""
+
+    def __init__(self, bus: Bus) -> None:
+        self.hw = SimHardware(bus.node("hwsim"))
+        node = bus.node("cm")
+        self.board = ControlBoard(node, "teoSim", "leftArm",
+                                  make_backend("sim", ARM.joints, node=node, part="leftArm"))
+        self.board.open()
+        self.cart = CartesianControl(node, "teoSim", ARM, self.board)
+        self.cart.open()
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._loop, daemon=True)
+        self._thread.start()
+        self.client_node = bus.node("console")
+        self.rpc = self.client_node.client("teoSim/leftArm/rpc", timeout=5.0)
+        self.cartesian = self.client_node.client("teoSim/leftArm/CartesianControl/rpc", timeout=10.0)
+
+    def _loop(self) -> None:
+        while not self._stop.wait(0.01):
+            self.board.update()
+
+    def hw_values(self, mode: str) -> np.ndarray:
+        """Every value the hardware received in `mode` (hw mode names: pos, vel, torq)."""
+        vals = [np.asarray(c.values, float) for p, c in self.hw.setpoints if c.mode == mode]
+        return np.concatenate(vals) if vals else np.zeros(0)
+
+    def close(self) -> None:
+        self.cart.close()
+        self._stop.set()
+        self._thread.join(timeout=2.0)
+        self.board.close()
+        self.hw.close()
+
+
+@pytest.fixture
+def rig(bus: Bus) -> Iterator[Rig]:
+    r = Rig(bus)
+    try:
+        yield r
+    finally:
+        r.close()
+
+
+def test_pos_move_reaches_target_and_reports_done(rig: Rig) -> None:
+    rig.rpc.call("set", "vels", [40.0] * 6)
+    rig.rpc.call("set", "accs", [200.0] * 6)
+    assert rig.rpc.call("set", "pos", 0, 20.0) == "ok"
+    assert wait_until(lambda: rig.rpc.call("get", "dons"), 5.0)
+    assert rig.rpc.call("get", "encs")[0] == pytest.approx(20.0, abs=0.3)
+    assert rig.rpc.call("get", "icmd", "cmds") == ["pos"] * 6
+
+
+def test_beyond_limit_is_refused_and_never_reaches_hardware(rig: Rig) -> None:
+    with pytest.raises(RpcError, match=r"outside \[-96.8, 113.2\]"):
+        rig.rpc.call("set", "pos", 0, 200.0)
+    assert rig.rpc.call("get", "llim", 0) == [-96.8, 113.2]
+    rig.rpc.call("set", "icmd", "cmod", 1, "posd")
+    pub = rig.client_node.publisher("teoSim/leftArm/command", msg.JointCommand, latched=False)
+    assert pub.wait_matching(5.0)
+    for _ in range(5):
+        pub.put(msg.JointCommand(mode="posd", values=np.array([300.0]), joints=[1]))
+        time.sleep(0.01)
+    assert wait_until(lambda: rig.board.rejected == 5, 2.0)
+    time.sleep(0.1)
+    sent = rig.hw_values("pos")
+    assert sent.size > 0 and np.all(sent <= ARM.upper.max()) and np.all(sent >= ARM.lower.min())
+    assert abs(rig.hw.positions()[0]) < 1.0 and abs(rig.hw.positions()[1]) < 1.0
+
+
+def test_watchdog_holds_position_when_stream_stops(rig: Rig) -> None:
+    rig.rpc.call("set", "icmd", "cmod", 3, "vel")
+    pub = rig.client_node.publisher("teoSim/leftArm/command", msg.JointCommand, latched=False)
+    assert pub.wait_matching(5.0)
+    for _ in range(15):
+        pub.put(msg.JointCommand(mode="vel", values=np.array([20.0]), joints=[3]))
+        time.sleep(0.02)
+    assert rig.hw.positions()[3] > 2.0                   # it was moving
+    assert wait_until(lambda: rig.board.watchdog_trips == 1, 1.0)
+    assert rig.rpc.call("get", "icmd", "cmod", 3) == "posd"
+    held = rig.hw.positions()[3]
+    time.sleep(0.4)
+    assert rig.hw.positions()[3] == pytest.approx(held, abs=0.5)
+
+
+def test_controller_torque_is_added_to_torq_references(rig: Rig) -> None:
+    class Bias(Controller):
+        name = "bias"
+
+        def torques(self, reading: JointReading) -> np.ndarray:
+            return np.full(len(reading.position), 0.5)
+
+    rig.board.add_controller(Bias())
+    rig.rpc.call("set", "icmd", "cmod", 5, "torq")
+    rig.rpc.call("set", "torq", "ref", 5, 1.0)
+    assert wait_until(lambda: any(c.mode == "torq" and c.joints == [5] and c.values[0] == pytest.approx(1.5)
+                                  for _, c in list(rig.hw.setpoints)), 2.0)
+    with pytest.raises(RpcError, match="N·m beyond"):
+        rig.rpc.call("set", "torq", "ref", 5, 1e6)
+
+
+def test_state_stream_and_movj_within_5mm(rig: Rig) -> None:
+    states: list[msg.JointState] = []
+    rig.client_node.subscriber("teoSim/leftArm/state", msg.JointState, on_message=states.append)
+    q_goal = np.array([20.0, 15.0, 10.0, 30.0, 5.0, 10.0])
+    goal = matrix_to_pose(fk(ARM, q_goal))
+    rig.cartesian.call("set", "cptd", 1.0)
+    assert rig.cartesian.call("movj", *goal.tolist()) == "ok"
+    assert rig.cartesian.call("stat")[0] == "ccjc"
+    assert rig.cartesian.call("wait", 15.0) == "ok"
+    reached = fk(ARM, rig.hw.positions())[:3, 3]
+    assert np.linalg.norm(reached - goal[:3]) < 0.005
+    stat = rig.cartesian.call("stat")
+    assert stat[0] == "ccnc" and np.linalg.norm(np.array(stat[1:4]) - goal[:3]) < 0.005
+    assert len(states) > 50                               # 100 Hz stream during the move
+    last = states[-1]
+    assert last.names == [j.name for j in ARM.joints] and last.mode == ["pos"] * 6
+    with pytest.raises(RpcError, match="out of reach"):
+        rig.cartesian.call("movj", 2.0, 0.0, 0.0, 0.0, 0.0, 0.0)
