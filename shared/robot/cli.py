@@ -30,7 +30,7 @@ def urdf_command(
         raise typer.Exit(1)
 
 
-@robot_app.command("fk")
+@robot_app.command("fk", context_settings={"ignore_unknown_options": True})   # lets q start with "-10"
 def fk_command(
     name: str = typer.Argument(..., help="Robot name, e.g. teo."),
     part: str = typer.Argument(..., help="Part, e.g. leftArm."),

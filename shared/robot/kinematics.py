@@ -55,25 +55,28 @@ def fk(part: Part, q_deg: np.ndarray) -> np.ndarray:
 def fk_batch(part: Part, Q_deg: np.ndarray) -> np.ndarray:
     """Tool poses (B, 4, 4) for a batch of joint vectors (B, n), vectorized over B.
 
-    Multiplies by each DH factor column-wise (the DH matrix is sparse), which keeps the work
-    at a few (B, 3) array operations per joint instead of a dense 4×4 matmul.
+    Multiplies by each DH factor column-wise and skips the terms a row makes zero (d = 0,
+    a = 0, α = 0 or ±90°, the common case), so each joint costs a handful of (B, 3) array
+    operations instead of a dense 4×4 matmul.
     """
     Q = _as_q(part, Q_deg, batched=True)
     B = Q.shape[0]
     theta = np.radians(Q + np.array([lk.offset for lk in part.links]))
     C, S = np.cos(theta), np.sin(theta)
-    x = np.broadcast_to(part.base[:3, 0], (B, 3))
-    y = np.broadcast_to(part.base[:3, 1], (B, 3))
-    z = np.broadcast_to(part.base[:3, 2], (B, 3))
-    p = np.broadcast_to(part.base[:3, 3], (B, 3))
+    x, y, z, p = (np.repeat(part.base[None, :3, k], B, axis=0) for k in range(4))
     for i, lk in enumerate(part.links):
         c, s = C[:, i:i + 1], S[:, i:i + 1]
-        ca, sa = np.cos(np.radians(lk.alpha)), np.sin(np.radians(lk.alpha))
-        x_new = c * x + s * y                       # Rz(θ) turns x and y
-        y_rot = c * y - s * x
-        p = p + lk.d * z + lk.a * x_new
-        y, z = ca * y_rot + sa * z, ca * z - sa * y_rot   # Rx(α)
-        x = x_new
+        x, y = c * x + s * y, c * y - s * x          # RotZ(θ)
+        if lk.d:
+            p = p + lk.d * z
+        if lk.a:
+            p = p + lk.a * x
+        if lk.alpha % 180 == 90:                      # RotX(±90°): y, z = ±z, ∓y exactly
+            sa = 1.0 if lk.alpha % 360 == 90 else -1.0
+            y, z = sa * z, -sa * y
+        elif lk.alpha % 360:
+            ca, sa = np.cos(np.radians(lk.alpha)), np.sin(np.radians(lk.alpha))
+            y, z = ca * y + sa * z, ca * z - sa * y
     out = np.empty((B, 4, 4))
     out[:, :3, 0], out[:, :3, 1], out[:, :3, 2], out[:, :3, 3] = x, y, z, p
     out[:, 3] = (0.0, 0.0, 0.0, 1.0)

@@ -83,3 +83,18 @@ def test_fk_rejects_wrong_shape_or_nan(teo: Robot, bad: np.ndarray) -> None:
 def test_fk_batch_rejects_wrong_width(teo: Robot) -> None:
     with pytest.raises(ValueError, match=r"\(B, 6\)"):
         fk_batch(teo.part("leftArm"), np.zeros((3, 5)))
+
+
+def test_fk_batch_equals_fk_for_general_dh_rows() -> None:
+    """Rows with any α (not only 0 / ±90°), and non-zero d and a, in one chain."""
+    from shared.robot import DHLink, Joint, Part, pose_to_matrix
+
+    rng = np.random.default_rng(11)
+    alphas = [30.0, -90.0, 90.0, 0.0, -135.0, 270.0, 180.0]
+    links = tuple(DHLink(offset=float(rng.uniform(-180, 180)), d=float(rng.uniform(-0.3, 0.3)),
+                         a=float(rng.uniform(-0.3, 0.3)), alpha=al) for al in alphas)
+    part = Part(name="general", joints=tuple(Joint(f"j{i}", -180.0, 180.0) for i in range(len(links))),
+                base=pose_to_matrix([0.1, -0.2, 0.3, 0.4, -0.5, 0.6]), links=links,
+                tool=pose_to_matrix([0.0, 0.05, 0.1, -0.3, 0.2, 0.1]))
+    Q = rng.uniform(-180, 180, size=(32, part.dof))
+    assert np.allclose(fk_batch(part, Q), np.stack([fk(part, q) for q in Q]), atol=1e-12)

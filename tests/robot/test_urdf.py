@@ -88,5 +88,7 @@ def test_cli_fk_prints_the_tool_pose() -> None:
     assert code == 0
     x = [float(v) for v in out.splitlines()[0].split()]
     assert np.allclose(x[:3], [0.0, -0.3469, -0.2333], atol=1e-3)
+    code, out = _cli("robot", "fk", "teo", "rightArm", "-10", "0", "0", "0", "0", "0")
+    assert code == 0 and float(out.split()[0]) > 0.03           # the hand swings forward
     code, out = _cli("robot", "fk", "teo", "rightArm", "0", "0")
     assert code != 0 and "has 6 joints" in out
