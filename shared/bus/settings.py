@@ -67,6 +67,8 @@ class BusSettings:
             "scouting/gossip/enabled": True,
             "timestamping/enabled": True,   # latched (advanced) publishers need it
         }
+        if self.mode == "router":
+            values["scouting/delay"] = 0     # a router scouts for no one; opening took 0.5 s
         if self.namespace:
             values["namespace"] = self.namespace
         if self.connect_timeout is not None:
