@@ -1,0 +1,3 @@
+from modules.dart_sim.module import DartSim
+
+raise SystemExit(DartSim.main())

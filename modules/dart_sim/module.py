@@ -1,0 +1,206 @@
+"""The simulator module: the live DART world on the bus under the `teoSim` prefix.
+
+Keys: `<prefix>/hw/<part>/state` (JointState, every update) and `/setpoint` (JointCommand),
+`<prefix>/sim/rpc` (word RPC), `<prefix>/scene/state` (SceneState), `<prefix>/xtion/rgb|depth`
+(Image, from a camera thread), `<prefix>/rollout/<name>` and, unless `--worker`, `<prefix>/rollout`.
+The world advances in real time by whole 1 ms steps; a refused setpoint is counted per part.
+"""
+from __future__ import annotations
+
+import argparse
+import threading
+import time
+from typing import Any
+
+import msgspec
+import numpy as np
+
+from shared.bus import RpcError, Vocabulary, message
+from shared.bus import messages as msg
+from shared.bus.node import BurstLog
+from shared.module import Module
+from shared.robot import load_robot
+
+from .camera import DepthCamera
+from .rollout import Rollout, RolloutReply, RolloutRequest, choose_kinematics
+from .scene import load_scene
+from .world import CommandError, SimWorld
+
+MAX_CATCH_UP = 50          # steps per update at most: a stalled process slows down, never bursts
+
+
+@message("cgda.SceneState", 1)
+class SceneState(msgspec.Struct, kw_only=True):
+    """Paint wall state (squares in painting order, %) and object positions (m, root frame)."""
+    squares: int
+    order: list[int]
+    percent: float
+    objects: list[str]
+    positions: np.ndarray
+    held: dict[str, str]
+    time: float
+    stamp: float
+
+
+class DartSim(Module):
+    """DART simulator of TEO: hardware keys, scene RPC, RGB-D camera, rollouts."""
+    name = "dart_sim"
+    period = 0.01
+
+    @classmethod
+    def add_arguments(cls, parser: argparse.ArgumentParser) -> None:
+        parser.add_argument("--scene", default="paint_wall", help="scene name in apps/scenes or a path")
+        parser.add_argument("--worker", action="store_true",
+                            help="rollout worker only: no stepping, camera or hardware keys")
+        parser.add_argument("--no-camera", action="store_true", help="do not render the Xtion")
+
+    def configure(self, args: argparse.Namespace) -> None:
+        scene = load_scene(args.scene)
+        self.world = SimWorld(load_robot(scene.robot), scene)
+        self.lock = threading.RLock()
+        self.running = not args.worker
+        self.rejected = {p: 0 for p in self.world.parts}
+        self._warn = BurstLog(self.log)
+        self.rollout = Rollout(choose_kinematics(self.world.skel, self.world.robot))
+        self.node.serve_typed(self.key("rollout", args.name), RolloutRequest, self._rollout)
+        self._wall_t0 = self._sim_t0 = None
+        if args.worker:
+            return
+        self.node.serve_typed(self.key("rollout"), RolloutRequest, self._rollout)
+        self.states = {p: self.node.publisher(self.key("hw", p, "state"), msg.JointState) for p in self.world.parts}
+        self.setpoints = self.node.subscriber(self.key("hw", "*", "setpoint"), msg.JointCommand, depth=64,
+                                              latched=False)
+        self.scene_pub = self.node.publisher(self.key("scene", "state"), SceneState)
+        self.node.serve(self.key("sim", "rpc"), self._vocabulary())
+        self._camera_stop = threading.Event()
+        self.frames = 0
+        if not args.no_camera:
+            self.rgb_pub = self.node.publisher(self.key("xtion", "rgb"), msg.Image)
+            self.depth_pub = self.node.publisher(self.key("xtion", "depth"), msg.Image)
+            self.camera = DepthCamera(scene.camera, self.world.camera_mount())
+            self._camera = threading.Thread(target=self._camera_loop, name="xtion", daemon=True)
+            self._camera.start()
+
+    # -- periodic ------------------------------------------------------------------------------
+    def update(self) -> None:
+        if self.args.worker:
+            return
+        while (item := self.setpoints.next(timeout=0)) is not None:
+            part = item.key.split("/")[-2]
+            try:
+                with self.lock:
+                    self.world.command(part, item.msg.mode, item.msg.values, item.msg.joints)
+            except CommandError as exc:
+                key = part if part in self.world.parts else "unknown part"
+                self.rejected[key] = self.rejected.get(key, 0) + 1
+                self._warn(f"{item.key}: refused setpoint: {exc}")
+        with self.lock:
+            now = time.monotonic()
+            if not self.running or self._wall_t0 is None:
+                self._wall_t0, self._sim_t0 = now, self.world.time
+            due = self._sim_t0 + (now - self._wall_t0) - self.world.time
+            steps = min(int(due / self.world.world.getTimeStep()), MAX_CATCH_UP) if self.running else 0
+            if steps >= MAX_CATCH_UP:          # fell behind: drop the debt rather than burst
+                self._wall_t0, self._sim_t0 = now, self.world.time + steps * self.world.world.getTimeStep()
+            self.world.step(steps)
+            stamp = time.time()
+            for part, pub in self.states.items():
+                pos, vel, tau, modes = self.world.joint_state(part)
+                pub.put(msg.JointState(names=list(self.world.part(part).part.joint_names), position=pos,
+                                       velocity=vel, torque=tau, mode=modes, stamp=stamp))
+            if self.updates % 10 == 0:
+                self.scene_pub.put(self._scene_state())
+
+    def _camera_loop(self) -> None:
+        period = 1.0 / self.camera.spec.rate
+        next_t = time.monotonic()
+        while not self._camera_stop.is_set():
+            with self.lock:
+                prims = self.world.primitives()
+            rgb, depth = self.camera.render(prims)
+            stamp = time.time()
+            h, w = depth.shape
+            self.rgb_pub.put(msg.Image(width=w, height=h, encoding="rgb8", data=rgb, stamp=stamp, frame="xtion"))
+            self.depth_pub.put(msg.Image(width=w, height=h, encoding="mono16", data=depth, stamp=stamp,
+                                         frame="xtion"))
+            self.frames += 1
+            next_t = max(next_t + period, time.monotonic())
+            self._camera_stop.wait(next_t - time.monotonic())
+
+    # -- RPC -----------------------------------------------------------------------------------
+    def _vocabulary(self) -> Vocabulary:
+        v = Vocabulary()
+        v.add("reset", self._locked(self.world.reset), help="robot to zero, objects and wall as in the scene")
+        v.add("pause", lambda: self._run(False), help="stop the clock")
+        v.add("run", lambda: self._run(True), help="run in real time")
+        v.add("step", self._step, help="advance N steps of 1 ms (paused)", args="N")
+        v.add("set pose", self._set_pose, help="move object OBJ to x y z (m, root frame)", args="OBJ X Y Z")
+        v.add("get pose", lambda o: self._locked(self.world.pose)(str(o)).tolist(), help="object position (m)",
+              args="OBJ")
+        v.add("attach", lambda o, p: self._locked(self.world.attach)(str(o), str(p)),
+              help="put object OBJ in the hand of PART", args="OBJ PART")
+        v.add("detach", lambda o: self._locked(self.world.detach)(str(o)), help="release object OBJ", args="OBJ")
+        v.add("scene", self._scene_words, help="painted squares, order, %, object positions")
+        return v
+
+    def _locked(self, fn):
+        def call(*args: Any) -> Any:
+            with self.lock:
+                try:
+                    result = fn(*args)
+                except CommandError as exc:
+                    raise RpcError(str(exc)) from None
+            return "ok" if result is None else result
+        return call
+
+    def _run(self, running: bool) -> str:
+        with self.lock:
+            self.running, self._wall_t0 = running, None
+        return "running" if running else "paused"
+
+    def _step(self, n: int) -> float:
+        if not isinstance(n, int) or not 0 < n <= 100_000:
+            raise RpcError(f"step N: N must be an integer in 1..100000, got {n!r}")
+        with self.lock:
+            if self.running:
+                raise RpcError("step needs the simulation paused ('pause' first)")
+            self.world.step(n)
+            return self.world.time
+
+    def _set_pose(self, obj: str, x: float, y: float, z: float) -> str:
+        if not all(isinstance(c, (int, float)) for c in (x, y, z)):
+            raise RpcError(f"set pose {obj}: x y z must be numbers (m), got {x!r} {y!r} {z!r}")
+        return self._locked(self.world.set_pose)(str(obj), np.array([x, y, z], float))
+
+    def _scene_state(self) -> SceneState:
+        with self.lock:
+            wall = self.world.wall
+            names = sorted(self.world.objects)
+            return SceneState(squares=len(wall.centres) if wall else 0, order=list(wall.order) if wall else [],
+                              percent=wall.percent if wall else 0.0, objects=names,
+                              positions=np.array([self.world.pose(n) for n in names]).reshape(-1, 3),
+                              held=dict(self.world.held), time=self.world.time, stamp=time.time())
+
+    def _scene_words(self) -> dict[str, Any]:
+        s = self._scene_state()
+        return {"squares": s.squares, "order": s.order, "percent": s.percent, "held": s.held,
+                "objects": {n: p.tolist() for n, p in zip(s.objects, s.positions)}, "time": s.time}
+
+    def _rollout(self, request: RolloutRequest) -> RolloutReply:
+        with self.lock:
+            snap = self.world.snapshot()
+        reply = self.rollout.run(request, snap)
+        reply.workers = [self.args.name]
+        return reply
+
+    def status(self) -> dict[str, Any]:
+        return {"time": self.world.time, "running": self.running, "rejected": dict(self.rejected),
+                "frames": getattr(self, "frames", 0)}
+
+    def interrupt(self) -> None:
+        if hasattr(self, "_camera_stop"):
+            self._camera_stop.set()
+
+    def close(self) -> None:
+        if hasattr(self, "_camera"):
+            self._camera.join(timeout=2.0)

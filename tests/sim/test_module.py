@@ -1,0 +1,76 @@
+"""The simulator as a process on a real Zenoh bus: hardware keys, sim RPC, camera, rollouts."""
+import time
+
+import numpy as np
+import pytest
+
+from modules.dart_sim.module import SceneState
+from modules.dart_sim.rollout import RolloutReply, RolloutRequest, spread_rollouts
+from shared.bus import RpcError
+from shared.bus import messages as msg
+from tests.support import Bus, wait_until
+
+
+@pytest.mark.timeout(90)
+def test_simulator_process_end_to_end(bus: Bus) -> None:
+    bus.spawn("-m", "modules.dart_sim", "--name", "sim_a", name="sim_a", ready_timeout=30)
+    bus.spawn("-m", "modules.dart_sim", "--name", "sim_b", "--worker", name="sim_b", ready_timeout=30)
+    node = bus.node()
+    state = node.subscriber("teoSim/hw/rightArm/state", msg.JointState)
+    rgb = node.subscriber("teoSim/xtion/rgb", msg.Image, depth=64)
+    depth = node.subscriber("teoSim/xtion/depth", msg.Image, depth=4)
+    scene = node.subscriber("teoSim/scene/state", SceneState)
+    sim, status = node.client("teoSim/sim/rpc", timeout=5), node.client("sim_a/rpc", timeout=5)
+    assert wait_until(lambda: state.latest() is not None, 10)
+
+    # a position setpoint moves the arm; bad ones are refused, counted, and move nothing
+    setpoint = node.publisher("teoSim/hw/rightArm/setpoint", msg.JointCommand, latched=False)
+    assert setpoint.wait_matching(5)
+    setpoint.put(msg.JointCommand(mode="pos", values=np.array([-20.0]), joints=[0]))
+    assert wait_until(lambda: abs(state.latest().position[0] + 20) < 0.5, 10)
+    for bad in (msg.JointCommand(mode="pos", values=np.array([np.nan]), joints=[0]),
+                msg.JointCommand(mode="pos", values=np.array([500.0]), joints=[0]),
+                msg.JointCommand(mode="pos", values=np.zeros(3))):
+        setpoint.put(bad)
+    stray = node.publisher("teoSim/hw/leftLeg/setpoint", msg.JointCommand, latched=False)
+    stray.wait_matching(5)
+    stray.put(msg.JointCommand(mode="pos", values=np.zeros(6)))
+    want = {"leftArm": 0, "rightArm": 3, "unknown part": 1}
+    assert wait_until(lambda: status.call("status")["rejected"] == want, 10), status.call("status")["rejected"]
+    time.sleep(0.2)
+    assert abs(state.latest().position[0] + 20) < 0.5 and state.latest().names[0] == "FrontalRightShoulder"
+
+    # sim RPC
+    assert sim.call("detach", "marker") == "ok"
+    assert sim.call("set", "pose", "marker", 0.5, 0.0, 0.4) == "ok"
+    np.testing.assert_allclose(sim.call("get", "pose", "marker"), [0.5, 0.0, 0.4])
+    for words in (("attach", "marker", "leftLeg"), ("get", "pose", "ghost"), ("step", 10)):
+        with pytest.raises(RpcError):
+            sim.call(*words)
+    assert sim.call("pause") == "paused"
+    t = sim.call("step", 100)
+    assert abs(sim.call("step", 100) - t - 0.1) < 1e-9
+    assert sim.call("run") == "running"
+    assert sim.call("scene")["squares"] == 16
+    assert wait_until(lambda: scene.latest() is not None and scene.latest().squares == 16, 5)
+
+    # the camera renders and publishes at ≥ 25 Hz (frames counted by the module)
+    assert wait_until(lambda: rgb.latest() is not None and depth.latest() is not None, 10)
+    n0, t0 = status.call("status")["frames"], time.monotonic()
+    time.sleep(2.0)
+    rate = (status.call("status")["frames"] - n0) / (time.monotonic() - t0)
+    assert rate >= 25, f"camera at {rate:.1f} Hz"
+    frame, d = rgb.latest(), depth.latest()
+    assert frame.data.shape == (480, 640, 3) and d.encoding == "mono16" and d.data.dtype == np.uint16
+
+    # rollouts: the direct key, and a batch spread over both simulators
+    pts = np.random.default_rng(0).uniform(-20, 20, (8, 5, 3))
+    req = RolloutRequest(part="rightArm", joints=[0, 1, 3], points=pts, substeps=4)
+    direct = node.request("teoSim/rollout", req, RolloutReply, timeout=10)
+    spread = spread_rollouts(node, req)
+    assert sorted(spread.workers) == ["teoSim/rollout/sim_a", "teoSim/rollout/sim_b"]
+    assert spread.xyz.shape == (8, 5, 3)
+    np.testing.assert_allclose(spread.xyz[:4], direct.xyz[:4], atol=1e-6)   # sim_a: same live pose
+    with pytest.raises(RpcError, match="outside"):
+        node.request("teoSim/rollout", RolloutRequest(part="rightArm", joints=[0], points=np.full((1, 1, 1), 400.0)),
+                     RolloutReply, timeout=10)
