@@ -136,7 +136,11 @@ def from_json(data: Any, where: str) -> GeneralizedAction:
         tuple((s.name, s.z) for s in p.feature_scores),
         tuple((s.name, s.z) for s in p.discarded_features), p.parameters)
     features = tuple(Feature(f.name, f.unit, f.limits) for f in rec.features)
-    points = np.array(rec.points, dtype=float).reshape(len(rec.points), -1)
+    ragged = [i for i, row in enumerate(rec.points) if len(row) != len(features)]
+    if ragged:
+        raise LibraryError(f"{where}: field 'points.{ragged[0]}': {len(rec.points[ragged[0]])} "
+                           f"values for {len(features)} features")
+    points = np.array(rec.points, dtype=float).reshape(len(rec.points), len(features))
     try:
         return GeneralizedAction(rec.name, features, np.array(rec.times), points,
                                  rec.mean_duration, rec.kernel, rec.epsilon, rec.degree,
