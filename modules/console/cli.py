@@ -33,7 +33,7 @@ def console(
     command: Annotated[Optional[list[str]], typer.Option(
         "-c", "--command", help="run this command and exit (repeatable; ';' separates several)",
         show_default=False)] = None,
-    timeout: Annotated[float, typer.Option(help="seconds to wait for each reply")] = 2.0,
+    timeout: Annotated[float, typer.Option(min=0.01, help="seconds to wait for each reply")] = 2.0,
     history: Annotated[Optional[Path], typer.Option(
         envvar="CGDA_CONSOLE_HISTORY", help="history file (default ~/.cache/cgda/console_history)",
         show_default=False)] = None,
@@ -53,10 +53,12 @@ def console(
         raise typer.BadParameter(str(exc), param_hint="TARGET") from None
     with client_node("console", client_settings(connect, namespace)) as node:
         shell = Console(node.client(key, timeout=timeout))
-        if command:
-            raise typer.Exit(shell.run_script(command))
-        if not sys.stdin.isatty():
-            raise typer.Exit(shell.run_script(sys.stdin))
+        if command or not sys.stdin.isatty():
+            try:
+                outcome = shell.run_script(command or sys.stdin)
+            except KeyboardInterrupt:
+                raise typer.Exit(130) from None
+            raise typer.Exit(outcome)
         shell.interact(prompt_session(history or default_history(), shell.completer))
 
 

@@ -166,19 +166,18 @@ class Console:
         return Outcome.OK
 
     def interact(self, session: PromptSession[str]) -> None:
-        """The REPL: Ctrl-C clears the line, Ctrl-D ends it."""
+        """The REPL: Ctrl-C clears the line (or stops waiting for a reply), Ctrl-D ends it."""
         if not self.refresh_help():
             print(f"(nobody answers on {self.client.key} yet; completion starts once it does)", file=self.err)
         print(f"{self.client.key}: 'help' lists the commands, Tab completes them, Ctrl-D exits", file=self.out)
         while True:
             try:
-                text = session.prompt(f"{self.target}> ")
-            except KeyboardInterrupt:
+                for command in split_commands(session.prompt(f"{self.target}> ")):
+                    self.execute(command)
+            except KeyboardInterrupt:       # at the prompt, or while waiting for a reply
                 continue
             except EOFError:
                 return
-            for command in split_commands(text):
-                self.execute(command)
             if not self.completer.rows:
                 self.refresh_help()
 
