@@ -120,6 +120,7 @@ def ik(part: Part, target: np.ndarray, q0_deg: np.ndarray | None = None, *,
     speed close to the target) and clamps q into the soft limits, so a limit-bound joint stays
     put while the others make up for it. If it stalls (a clamp can trap it) it restarts from
     random in-limit seeds, deterministically, and returns the best attempt.
+    `orientation_weight=0` asks for the position only (arms with fewer than 6 joints).
     """
     T_t = np.asarray(target, dtype=float)
     if T_t.shape != (4, 4) or not np.all(np.isfinite(T_t)):
@@ -127,6 +128,7 @@ def ik(part: Part, target: np.ndarray, q0_deg: np.ndarray | None = None, *,
     lo, hi = part.lower, part.upper
     q0 = np.zeros(part.dof) if q0_deg is None else _as_q(part, q0_deg, batched=False)
     w = np.array([1.0, 1.0, 1.0] + [orientation_weight] * 3)
+    weigh_o = float(orientation_weight > 0)
     rng = np.random.default_rng(seed)
     best: IKResult | None = None
     total = 0
@@ -136,8 +138,9 @@ def ik(part: Part, target: np.ndarray, q0_deg: np.ndarray | None = None, *,
             total += 1
             e = pose_error(fk(part, q), T_t)
             ep, eo = float(np.linalg.norm(e[:3])), float(np.linalg.norm(e[3:]))
-            if best is None or ep + eo < best.position_error + best.orientation_error:
-                best = IKResult(q.copy(), ep <= tol_position and eo <= tol_orientation, ep, eo, total)
+            if best is None or ep + eo * weigh_o < best.position_error + best.orientation_error * weigh_o:
+                ok = ep <= tol_position and (eo <= tol_orientation or not weigh_o)
+                best = IKResult(q.copy(), ok, ep, eo, total)
             if best.converged:
                 return best
             J = jacobian(part, q)

@@ -79,6 +79,14 @@ def test_ik_respects_limits_when_target_needs_more(planar3: Robot) -> None:
     assert not result.converged
 
 
+def test_position_only_ik_for_a_planar_arm(planar3: Robot) -> None:
+    arm = planar3.part("arm")
+    target = pose_to_matrix([0.5, 0.0, 0.9, 0.3, 0.2, 0.1])     # an orientation a planar arm cannot take
+    assert not ik(arm, target, restarts=1).converged
+    result = ik(arm, target, orientation_weight=0.0)
+    assert result.converged and np.linalg.norm(fk(arm, result.q_deg)[:3, 3] - target[:3, 3]) < 1e-4
+
+
 def test_ik_rejects_bad_target(teo: Robot) -> None:
     bad = np.eye(4)
     bad[0, 3] = np.nan
