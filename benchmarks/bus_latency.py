@@ -66,6 +66,18 @@ def percentiles(samples: list[float]) -> tuple[float, float]:
     return float(np.percentile(a, 50)), float(np.percentile(a, 99))
 
 
+def timed(round_trip, rounds: int, warmup: int) -> list[float]:
+    """Seconds per call of `round_trip`, after `warmup` calls that are not counted."""
+    for _ in range(warmup):
+        round_trip()
+    out = []
+    for _ in range(rounds):
+        t0 = time.perf_counter()
+        round_trip()
+        out.append(time.perf_counter() - t0)
+    return out
+
+
 def spawn(kind: str, endpoint: str) -> subprocess.Popen[str]:
     return subprocess.Popen([sys.executable, __file__, "--serve", kind, endpoint], stdin=subprocess.PIPE, text=True)
 
@@ -87,20 +99,8 @@ def measure_raw(endpoint: str, rounds: int) -> tuple[list[float], list[float]]:
                 time.sleep(0.05)
             while sub.try_recv() is not None:
                 pass
-            rtt = []
-            for i in range(rounds + 200):
-                t0 = time.perf_counter()
-                pub.put(payload)
-                sub.recv()
-                if i >= 200:
-                    rtt.append(time.perf_counter() - t0)
-            rpc = []
-            for i in range(rounds // 4 + 50):
-                t0 = time.perf_counter()
-                list(querier.get(payload=payload))
-                if i >= 50:
-                    rpc.append(time.perf_counter() - t0)
-            return rtt, rpc
+            return (timed(lambda: (pub.put(payload), sub.recv()), rounds, 200),
+                    timed(lambda: list(querier.get(payload=payload)), rounds // 4, 50))
     finally:
         proc.stdin.close()
         proc.wait(timeout=10)
@@ -121,21 +121,9 @@ def measure_ours(endpoint: str, rounds: int) -> tuple[list[float], list[float]]:
                     break
             while sub.recv(timeout=0.01) is not None:
                 pass
-            rtt = []
-            for i in range(rounds + 200):
-                t0 = time.perf_counter()
-                pub.put(msg)
-                sub.recv()
-                if i >= 200:
-                    rtt.append(time.perf_counter() - t0)
-            rpc = []
             text = "x" * 1000
-            for i in range(rounds // 4 + 50):
-                t0 = time.perf_counter()
-                client.call("echo", text)
-                if i >= 50:
-                    rpc.append(time.perf_counter() - t0)
-            return rtt, rpc
+            return (timed(lambda: (pub.put(msg), sub.recv()), rounds, 200),
+                    timed(lambda: client.call("echo", text), rounds // 4, 50))
     finally:
         proc.stdin.close()
         proc.wait(timeout=10)
