@@ -128,7 +128,7 @@ class DemonstrationSet(Sequence[Demonstration]):
 
     def __getitem__(self, i):  # type: ignore[override]
         if isinstance(i, slice):
-            return DemonstrationSet(self._demos[i])
+            return self.subset(range(len(self._demos))[i])
         return self._demos[i]
 
     def __iter__(self) -> Iterator[Demonstration]:
@@ -156,11 +156,20 @@ class DemonstrationSet(Sequence[Demonstration]):
             raise DataError(f"{what} needs at least {count} demonstrations; got {len(self)} "
                             f"({', '.join(self.sources)})")
 
+    @classmethod
+    def _derived(cls, demonstrations: Sequence[Demonstration]) -> DemonstrationSet:
+        """A set made from a checked one: not checked (nor warned about) again."""
+        out = cls.__new__(cls)
+        out._demos = tuple(demonstrations)
+        return out
+
     def subset(self, indices: Sequence[int]) -> DemonstrationSet:
-        return DemonstrationSet([self._demos[i] for i in indices])
+        if len(indices) == 0:
+            raise DataError(f"no demonstrations left of {', '.join(self.sources)}")
+        return DemonstrationSet._derived([self._demos[i] for i in indices])
 
     def select_features(self, names: Sequence[str]) -> DemonstrationSet:
-        return DemonstrationSet([d.select(names) for d in self._demos])
+        return DemonstrationSet._derived([d.select(names) for d in self._demos])
 
 
 def _warn_identical(labels: Sequence[str], arrays: Sequence[tuple[np.ndarray, ...]],
@@ -393,10 +402,13 @@ def align_streams(streams: Mapping[str, Demonstration], period: float | None = N
     names = list(streams)
     starts = {n: float(s.t[0]) for n, s in streams.items()}
     durations = {n: s.duration for n, s in streams.items()}
-    median_start = float(np.median(list(starts.values())))
+    # The reference clock is the one most streams agree on (the first stream on a tie).
+    agree = {n: sum(abs(starts[n] - s) <= tolerance.start_s for s in starts.values())
+             for n in names}
+    reference = starts[max(names, key=lambda n: agree[n])]
     median_duration = float(np.median(list(durations.values())))
     for n in names:
-        offset = starts[n] - median_start
+        offset = starts[n] - reference
         if abs(offset) > tolerance.start_s:
             warnings.warn(f"{source}: stream {n} starts {offset:+.1f} s from the others' clock "
                           f"({streams[n].source}); aligned on its own first sample",

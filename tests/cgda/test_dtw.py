@@ -43,3 +43,11 @@ def test_warping_forgives_a_change_of_speed():
 def test_empty_series_is_an_error():
     with pytest.raises(ValueError, match="non-empty 1-D"):
         dtw_distance(np.array([]), np.array([1.0]))
+
+
+def test_euclidean_matrix_time_normalizes_to_the_longest_series():
+    a, b = np.array([0.0, 1.0, 2.0]), np.array([0.0, 2.0])  # b resampled to [0, 1, 2]
+    c = np.array([3.0, 3.0, 3.0])
+    m = euclidean_matrix([a, b, c])
+    assert m[0, 1] == pytest.approx(0.0)
+    assert m[0, 2] == pytest.approx(np.linalg.norm(a - c))
