@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import logging
 from typing import Any
 
 from modules.controller_manager.backends import make_backend
@@ -53,6 +54,8 @@ class ControllerManager(Module):
         parser.add_argument("--no-cartesian", action="store_true", help="no CartesianControl servers")
 
     def configure(self, args: argparse.Namespace) -> None:
+        if not self.log.isEnabledFor(logging.DEBUG):
+            logging.getLogger("canopen").setLevel(logging.WARNING)   # one INFO line per NMT/PDO step
         robot = load_robot(args.robot)
         channels = _channels(args.channel)
         self._stack = contextlib.ExitStack()

@@ -71,7 +71,7 @@ class CanBackend(Backend):
 
     def __init__(self, joints: Sequence[Joint], interface: str = "socketcan", channel: str = "can3",
                  bitrate: int = 1_000_000, sync_period: float = 0.02, heartbeat_period: float = 0.1,
-                 heartbeat_timeout: float = 0.3, ref_speed: float = 10.0, ref_acceleration: float = 10.0,
+                 heartbeat_timeout: float = 0.5, ref_speed: float = 10.0, ref_acceleration: float = 10.0,
                  initial_mode: str = "pos") -> None:
         super().__init__(joints)
         self.interface, self.channel, self.bitrate = interface, channel, bitrate
@@ -293,16 +293,24 @@ class CanBackend(Backend):
     def _run(self) -> None:
         """Every sync period: streamed setpoints on RPDO3, then SYNC; heartbeat check."""
         next_tick = time.monotonic()
+        judge_after = next_tick + self.heartbeat_timeout
         while not self._stop.is_set():
             for drive in self.drives:
                 if drive.mode in (Mode.POSD, Mode.TORQ) and drive.setpoint is not None and not drive.fault:
                     self.network.send_message(0x400 + drive.id, struct.pack("<i", drive.setpoint))
             self.network.sync.transmit()
-            now = time.time()
-            for drive in self.drives:
-                last = drive.node.nmt.timestamp
-                if drive.counts is not None and (last is None or now - last > self.heartbeat_timeout):
-                    self._set_fault(drive, "heartbeat lost" if last else "no heartbeat")
+            tick = time.monotonic()
+            if tick - next_tick > 2 * self.sync_period:
+                # This process itself stalled (a loaded machine): the receive thread is behind
+                # too, so stale heartbeats say nothing about the drives until it catches up.
+                judge_after = tick + self.heartbeat_timeout
+                next_tick = tick
+            elif tick >= judge_after:
+                now = time.time()
+                for drive in self.drives:
+                    last = drive.node.nmt.timestamp
+                    if drive.counts is not None and (last is None or now - last > self.heartbeat_timeout):
+                        self._set_fault(drive, "heartbeat lost" if last else "no heartbeat")
             next_tick += self.sync_period
             self._stop.wait(max(0.0, next_tick - time.monotonic()))
 
