@@ -40,8 +40,8 @@ def console(
 ) -> None:
     """Word commands to a module, as `yarp rpc` sends them: a REPL, or a script from -c or stdin.
 
-    Exit code of a script: 0 when every command answered [ok], 1 at the first [fail], 2 when
-    nobody answers.
+    Exit code of a script: 0 when every command succeeds, 1 at the first that fails (it stops
+    there), 2 when nobody answers.
     """
     from modules.console.connection import client_node, client_settings
     from modules.console.repl import Console, default_history, prompt_session, rpc_key
@@ -120,7 +120,7 @@ def pub(
     try:
         msg = build_message(schema, given)
     except FieldError as exc:
-        raise fail(str(exc), 2) from None
+        raise fail(str(exc), 2) from None    # 2: a usage error, as typer reports one
     stamp = "stamp" in msg.__struct_fields__ and not any(f.startswith("stamp=") for f in given)
     with client_node("pub", client_settings(connect, namespace)) as node:
         try:

@@ -10,6 +10,7 @@ import signal
 import sys
 from contextlib import contextmanager
 from dataclasses import replace
+from enum import IntEnum
 from typing import Iterator
 
 import typer
@@ -20,19 +21,22 @@ from shared.bus.settings import split_endpoints
 CONNECT_TIMEOUT = 3.0
 """Seconds a tool waits for the router before it says so and exits 2."""
 
-NO_ANSWER = 2
-"""Exit code when the bus or the target cannot be reached (1 is a command that failed)."""
+
+class Outcome(IntEnum):
+    """A command's result, which is also the exit code of a tool that ends on it."""
+    OK = 0
+    FAIL = 1            # the target answered [fail]
+    NO_ANSWER = 2       # the router or the target cannot be reached
 
 
-def client_settings(connect: str | None, namespace: str | None,
-                    connect_timeout: float = CONNECT_TIMEOUT) -> BusSettings:
+def client_settings(connect: str | None, namespace: str | None) -> BusSettings:
     """The CGDA_* environment, overridden by the tool's --connect / --namespace flags."""
     settings = BusSettings.from_env()
     if connect:
         settings = replace(settings, connect=tuple(split_endpoints(connect)))
     if namespace:
         settings = replace(settings, namespace=namespace)
-    return replace(settings, connect_timeout=connect_timeout)
+    return replace(settings, connect_timeout=CONNECT_TIMEOUT)
 
 
 def fail(text: str, code: int) -> typer.Exit:
@@ -48,7 +52,7 @@ def client_node(name: str, settings: BusSettings) -> Iterator[Node]:
     try:
         node = Node(name, settings, presence=False)
     except ConnectionError as exc:
-        raise fail(str(exc), NO_ANSWER) from None
+        raise fail(str(exc), Outcome.NO_ANSWER) from None
     try:
         yield node
     finally:

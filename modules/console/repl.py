@@ -8,7 +8,6 @@ from __future__ import annotations
 import os
 import re
 import sys
-from enum import IntEnum
 from pathlib import Path
 from typing import Any, Iterable, Iterator, TextIO
 
@@ -20,18 +19,12 @@ from prompt_toolkit.history import FileHistory
 from prompt_toolkit.input import Input
 from prompt_toolkit.output import Output
 
+from modules.console.connection import Outcome
 from shared.bus import RpcClient, RpcError, WordsError, format_words, parse_words, validate_key
 from shared.bus.messages import RpcReply
 
 _UNQUOTED_SEMICOLON = re.compile(r';(?=(?:[^"]*"[^"]*")*[^"]*$)')
 _PLACEHOLDER_CHARS = set("()<>[]{}|=…")
-
-
-class Outcome(IntEnum):
-    """A command's result, which is also the exit code of a script that ends on it."""
-    OK = 0
-    FAIL = 1
-    NO_ANSWER = 2
 
 
 def rpc_key(target: str) -> str:

@@ -118,16 +118,22 @@ def test_interactive_console_in_a_terminal(arm: Bus, tmp_path: Path) -> None:
     seen = b""
 
     def expect(text: bytes) -> None:
+        """Reads the terminal until `text` appears after what was matched before."""
         nonlocal seen
         while text not in seen:
             ready, _, _ = select.select([primary], [], [], 15)
             assert ready, f"no {text!r} on the terminal; it shows {seen[-400:]!r}"
             seen += os.read(primary, 4096)
+        seen = seen[seen.index(text) + len(text):]
 
-    try:
+    try:                    # keys go in only at a prompt: between prompts the terminal is not raw
         expect(b"toySim/toyArm>")
-        os.write(primary, b"set pos 4 12.5\rget encs\r")
+        os.write(primary, b"set pos 4 12.5\r")
+        expect(b"[ok]\r\n")
+        expect(b"toySim/toyArm>")
+        os.write(primary, b"get encs\r")
         expect(b"[ok] (0 0 0 0 12.5 0)")
+        expect(b"toySim/toyArm>")
         os.write(primary, b"\x04")
         with pytest.raises(OSError):      # the terminal closes when the console exits
             expect(b"never shown")        # (reading also keeps the console from blocking on output)
