@@ -94,7 +94,7 @@ class ModuleSpec(_Strict):
     id: ModuleId = Field(description="unique; also the module's --name and presence token")
     module: Annotated[str, AfterValidator(_package)] | None = Field(
         None, description="package under modules/, run as `python -m modules.<module> --name <id>`")
-    command: list[str] | None = Field(
+    command: list[str | int | float] | None = Field(
         None, min_length=1, description="any program; a leading `python` is the supervisor's interpreter")
     parameters: dict[str, Scalar | list[Scalar]] | list[str] = Field(
         default_factory=dict, description="{flag: value} → --flag value (true → --flag), or literal arguments")
@@ -119,8 +119,8 @@ class ModuleSpec(_Strict):
             head = [sys.executable, "-m", f"modules.{self.module}", "--name", self.id]
         else:
             assert self.command is not None
-            head = [sys.executable if self.command[0] in ("python", "python3") else self.command[0],
-                    *self.command[1:]]
+            program, *args = (str(word) for word in self.command)
+            head = [sys.executable if program in ("python", "python3") else program, *args]
         return head + parameter_args(self.parameters)
 
 
@@ -243,7 +243,8 @@ def _check_programs(app: App, where: "_Locator") -> list[str]:
         if m.module is not None and not (root.joinpath(*m.module.split(".")) / "__main__.py").is_file():
             problems.append(where(("modules", i, "module"),
                                   f"no module package modules/{m.module.replace('.', '/')} with a __main__.py"))
-        if m.command is not None and m.command[0] not in ("python", "python3") and shutil.which(m.command[0]) is None:
+        if m.command is not None and str(m.command[0]) not in ("python", "python3") and \
+                shutil.which(str(m.command[0])) is None:
             problems.append(where(("modules", i, "command"), f"program {m.command[0]!r} not found on PATH"))
         if m.module is not None and isinstance(m.parameters, dict):
             for flag in m.parameters.keys() & RESERVED_PARAMETERS.keys():

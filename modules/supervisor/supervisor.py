@@ -46,7 +46,7 @@ class Child:
     proc: ManagedProcess | None = None
     state: str = "pending"          # pending, starting, running, backoff, stopping, stopped, exited, failed
     restarts: int = 0
-    exit_code: int | None = None
+    last_exit: int | None = None
     delay: float = 0.0
     restart_at: float | None = None
 
@@ -196,7 +196,7 @@ class Supervisor:
                                         self.console, self._on_exit)
         except OSError as exc:
             raise StartError(str(exc)) from None
-        child.state, child.exit_code, child.restart_at = "starting", None, None
+        child.state, child.restart_at = "starting", None
         self.log.info("started %s (pid %d)", child.spec.id, child.proc.pid)
 
     def _await_ready(self, batch: list[ModuleSpec], checks: dict[str, ReadyCheck]) -> bool:
@@ -253,7 +253,7 @@ class Supervisor:
         if child is None or child.state == "stopping":
             return None                     # an old process, or one we are stopping on purpose
         spec, code = child.spec, exit_status(proc.returncode)
-        child.exit_code = code
+        child.last_exit = code
         wants = spec.restart == "always" or (spec.restart == "on-failure" and code != 0)
         if wants and child.restarts < spec.max_restarts:
             quick = proc.uptime() < BACKOFF_MAX
@@ -271,7 +271,7 @@ class Supervisor:
             return code
         if not any(c.state in _ACTIVE for c in self.children.values()):
             self.log.info("no module left running")
-            return 0 if all(c.exit_code == 0 for c in self.children.values()) else 1
+            return 0 if all(c.last_exit == 0 for c in self.children.values()) else 1
         return None
 
     def _restart(self, child: Child, reason: str) -> None:
@@ -305,7 +305,7 @@ class Supervisor:
         alive = child.spec.id in self.presence.alive
         state = "running" if child.state == "starting" and (alive or not child.spec.ready.presence) else child.state
         return {"id": child.spec.id, "state": state, "alive": alive, "restarts": child.restarts,
-                "pid": proc.pid if proc and proc.running else None, "exit_code": child.exit_code,
+                "pid": proc.pid if proc and proc.running else None, "last_exit": child.last_exit,
                 "uptime": round(proc.uptime(), 3) if proc and proc.running else 0.0}
 
     def _request_restart(self, module_id: str) -> str:

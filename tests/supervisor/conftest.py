@@ -7,7 +7,6 @@ import socket
 import subprocess
 import sys
 import threading
-import time
 import uuid
 from dataclasses import dataclass
 from pathlib import Path
@@ -63,6 +62,7 @@ class SupervisorProcess:
         self.proc = subprocess.Popen([sys.executable, "-m", "modules.supervisor", str(app), "--run-dir", str(run_dir)],
                                      cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
         self.lines: list[str] = []
+        self.closed = False
         self._new = threading.Condition()
         threading.Thread(target=self._read, daemon=True).start()
 
@@ -72,6 +72,9 @@ class SupervisorProcess:
             with self._new:
                 self.lines.append(line.rstrip("\n"))
                 self._new.notify_all()
+        with self._new:
+            self.closed = True
+            self._new.notify_all()
 
     @property
     def output(self) -> str:
@@ -82,11 +85,8 @@ class SupervisorProcess:
         def found() -> int | None:
             return next((i for i, line in enumerate(self.lines) if text in line), None)
         with self._new:
-            if not self._new.wait_for(lambda: found() is not None or self.proc.poll() is not None, timeout):
+            if not self._new.wait_for(lambda: found() is not None or self.closed, timeout):
                 pytest.fail(f"no line with {text!r} within {timeout} s:\n{self.output}")
-        index = found()
-        if index is None:
-            time.sleep(0.2)   # the reader may still be draining the last lines of an exited process
             index = found()
         if index is None:
             pytest.fail(f"supervisor exited ({self.proc.returncode}) without {text!r}:\n{self.output}")
@@ -96,10 +96,11 @@ class SupervisorProcess:
         return next(i for i, line in enumerate(self.lines) if text in line)
 
     def wait_exit(self, timeout: float = 15.0) -> int:
-        try:
-            return self.proc.wait(timeout)
-        except subprocess.TimeoutExpired:
-            pytest.fail(f"supervisor still running after {timeout} s:\n{self.output}")
+        """The exit code, once all output has been read."""
+        with self._new:
+            if not self._new.wait_for(lambda: self.closed, timeout):
+                pytest.fail(f"supervisor still running after {timeout} s:\n{self.output}")
+        return self.proc.wait(timeout)
 
     def end(self) -> None:
         if self.proc.poll() is None:

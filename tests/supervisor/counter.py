@@ -31,6 +31,8 @@ class Counter(Module):
         return {"received": self.sub.received if self.sub else 0}
 
     def update(self) -> None:
+        if self.sub is not None:
+            self.sub.latest()                 # reads what arrived, so `received` counts it
         self.pub.put(Event(kind="count", source=self.args.name, data={"n": self.updates}, stamp=time.time()))
         if self.args.exit_after is not None and self.updates + 1 >= self.args.exit_after:
             raise SystemExit(self.args.exit_code)

@@ -1,0 +1,184 @@
+"""The supervisor between real processes over real Zenoh: order, readiness, restarts, stopping, ls."""
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import psutil
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+pytestmark = pytest.mark.timeout(40)
+CGDA = [sys.executable, "-c", "from shared.cli import main; main()"]
+
+
+def statuses(client) -> dict[str, dict]:
+    reply = client.client("supervisor/rpc", timeout=2.0).call("status")
+    return {row["id"]: row for row in reply["modules"]}
+
+
+def test_modules_start_in_dependency_order_after_each_is_ready(supervise, counter) -> None:
+    run = supervise(f"""
+modules:
+  - id: top
+    command: {counter('top')}
+    needs: [middle]
+  - id: middle
+    command: {counter('middle', '--configure-delay', '0.4')}
+    needs: [base]
+  - id: base
+    command: {counter('base')}
+    ready: {{keys: [teoSim/base/count]}}
+""")
+    run.wait_for("all 3 modules ready")
+    assert run.index("base ready") < run.index("started middle")
+    assert run.index("middle ready") < run.index("started top")
+    assert run.index("[middle]") < run.index("started top")     # middle's own output came before top began
+    logs = run.run_dir / "logs"
+    assert "running (prefix teoSim" in (logs / "middle.log").read_text()
+    assert (run.run_dir / "supervisor.log").is_file()
+
+
+def test_a_readiness_timeout_fails_clearly_and_stops_what_was_started(supervise, counter) -> None:
+    run = supervise(f"""
+modules:
+  - id: first
+    command: {counter('first')}
+  - id: mute
+    command: {counter('mute')}
+    needs: [first]
+    ready: {{keys: [teoSim/nobody/publishes/this], timeout: 0.8}}
+""")
+    first_pid = int(run.lines[run.wait_for("started first")].rsplit("pid ", 1)[1].rstrip(")"))
+    assert run.wait_exit() == 1
+    error = run.lines[run.index("start failed")]
+    assert "mute not ready within 0.8 s" in error and "a sample on teoSim/nobody/publishes/this" in error
+    assert run.index("stopped mute") < run.index("stopped first")
+    assert not psutil.pid_exists(first_pid)
+
+
+def test_a_slow_module_times_out_on_presence(supervise, counter) -> None:
+    run = supervise(f"""
+modules:
+  - id: slow
+    command: {counter('slow', '--configure-delay', '5')}
+    ready: {{timeout: 0.5}}
+    stop_timeout: 0.3
+""")
+    assert run.wait_exit() == 1
+    assert "slow not ready within 0.5 s: still waiting for presence @alive/slow" in run.output
+    assert "stopped slow (exit code -9)" in run.output      # deaf to SIGINT/SIGTERM while configuring
+
+
+def test_a_sigkilled_module_is_back_within_2_s_and_counted(supervise, counter, bus) -> None:
+    run = supervise(f"""
+modules:
+  - id: victim
+    command: {counter('victim')}
+    restart: on-failure
+    backoff: 0.1
+""")
+    run.wait_for("all 1 modules ready")
+    with bus.client() as client:
+        presence = client.watch_presence()
+        before = statuses(client)["victim"]
+        assert before["alive"] and before["restarts"] == 0
+        killed = time.monotonic()
+        os.kill(before["pid"], signal.SIGKILL)
+        assert presence.wait(lambda alive: "victim" not in alive, 2.0)
+        assert presence.wait(lambda alive: "victim" in alive, 2.0), run.output   # the requirement: within 2 s
+        back_after = time.monotonic() - killed
+        after = statuses(client)["victim"]
+        assert after["restarts"] == 1 and after["pid"] != before["pid"] and after["last_exit"] == 128 + 9
+        assert back_after < 2.0
+        assert "victim exited with code 137; restart 1 of 5" in run.output
+        # a restart on request is counted too, and the old process is gone
+        assert client.client("supervisor/rpc").call("restart", "victim") == "restarting victim"
+        assert presence.wait(lambda alive: "victim" not in alive, 5.0)
+        assert presence.wait(lambda alive: "victim" in alive, 5.0)
+        assert statuses(client)["victim"]["restarts"] == 2
+        assert not psutil.pid_exists(after["pid"])
+
+
+def test_a_clean_stop_leaves_no_process_behind(supervise, counter) -> None:
+    run = supervise(f"""
+modules:
+  - id: steady
+    command: {counter('steady')}
+  - id: stubborn
+    command: [sh, -c, "trap '' INT TERM; setsid sleep 30 & sleep 30 & wait"]
+    needs: [steady]
+    ready: {{presence: false}}
+    stop_timeout: 0.3
+""")
+    run.wait_for("all 2 modules ready")
+    supervisor = psutil.Process(run.proc.pid)
+    deadline = time.monotonic() + 5
+    while len(tree := supervisor.children(recursive=True)) < 4 and time.monotonic() < deadline:
+        time.sleep(0.05)      # the shell forks its two sleepers just after it starts
+    assert len(tree) >= 4, [p.cmdline() for p in tree]
+    run.proc.send_signal(signal.SIGTERM)
+    assert run.wait_exit() == 0
+    assert run.index("stopped stubborn") < run.index("stopped steady")
+    gone, alive = psutil.wait_procs(tree, timeout=2)
+    assert not alive, [p.cmdline() for p in alive]
+
+
+def test_the_main_module_ends_the_app_with_its_exit_code(supervise, counter) -> None:
+    run = supervise(f"""
+main: job
+modules:
+  - id: service
+    command: {counter('service')}
+  - id: job
+    command: {counter('job', '--exit-after', '5', '--exit-code', '7')}
+    needs: [service]
+""")
+    assert run.wait_exit() == 7
+    assert "main module job ended: stopping the app with its exit code 7" in run.output
+    assert "stopped service (exit code 0)" in run.output
+
+
+def test_cgda_ls_shows_a_hand_started_module_that_gets_live_data(supervise, counter, bus) -> None:
+    run = supervise(f"""
+modules:
+  - id: source
+    command: {counter('source')}
+""")
+    run.wait_for("all 1 modules ready")
+    env = {k: v for k, v in os.environ.items() if not k.startswith("CGDA_")}
+    hand = subprocess.Popen([sys.executable, str(ROOT / "tests" / "supervisor" / "counter.py"), "--name", "hand",
+                             "--connect", bus.endpoint, "--namespace", bus.namespace, "--listen-to", "teoSim/source/count"],
+                            env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        with bus.client() as client:
+            assert client.watch_presence().wait(lambda alive: "hand" in alive, 10.0)
+            ls = subprocess.run([*CGDA, "ls", "--connect", bus.endpoint,
+                                 "--namespace", bus.namespace, "--json"], cwd=ROOT, capture_output=True, text=True,
+                                timeout=20)
+            assert ls.returncode == 0, ls.stderr
+            live = json.loads(ls.stdout)
+            assert {"hand", "source", "supervisor"} <= live.keys()
+            assert live["hand"]["pid"] == hand.pid and live["hand"]["keys"]["pub"] == ["teoSim/hand/count"]
+            assert live["hand"]["keys"]["sub"] == ["teoSim/source/count"]
+            deadline = time.monotonic() + 5
+            while (received := client.client("hand/rpc").call("status")["received"]) == 0 and time.monotonic() < deadline:
+                time.sleep(0.05)
+            assert received > 0
+    finally:
+        hand.send_signal(signal.SIGINT)
+        hand.wait(10)
+
+
+def test_cgda_ls_fails_fast_when_nothing_is_there(bus) -> None:
+    started = time.monotonic()
+    ls = subprocess.run([*CGDA, "ls", "--connect", bus.endpoint, "--timeout", "0.5"],
+                        cwd=ROOT, capture_output=True, text=True, timeout=20)
+    assert ls.returncode == 1
+    assert f"nothing answers on {bus.endpoint} within 0.5 s" in ls.stderr
+    assert time.monotonic() - started < 10
