@@ -261,25 +261,21 @@ class _Locator:
 
     def __call__(self, loc: tuple[Any, ...], message: str) -> str:
         node: Any = self.tree
-        line = self.tree.lc.line
-        names: list[str] = []
+        line, field = self.tree.lc.line, ""
         for part in loc:
             if isinstance(part, str) and ("[" in part or not isinstance(node, (dict, list))):
                 continue                   # a pydantic union tag such as 'list[str]', not a field
+            if isinstance(node, CommentedSeq) and isinstance(part, int) and part < len(node):
+                line, node = node.lc.item(part)[0], node[part]
+                ident = node.get("id") if isinstance(node, dict) else None
+                field += f".{ident}" if isinstance(ident, str) else f"[{part}]"   # modules.sim, needs[1]
+                continue
+            field += f".{part}" if field else str(part)
             if isinstance(node, CommentedMap) and part in node:
-                line = node.lc.key(part)[0]
-                names.append(str(part))
-                node = node[part]
-            elif isinstance(node, CommentedSeq) and isinstance(part, int) and part < len(node):
-                line = node.lc.item(part)[0]
-                item = node[part]
-                names[-1:] = [f"{names[-1]}.{item['id']}" if isinstance(item, dict) and isinstance(
-                    item.get("id"), str) else f"{names[-1] if names else ''}[{part}]"]
-                node = item
-            else:
-                names.append(str(part))
+                line, node = node.lc.key(part)[0], node[part]
+            else:                          # a missing field: the line of the mapping that lacks it
                 node = None
-        return f"{self.path}:{line + 1}: {'.'.join(names) or '(top level)'}: {message}"
+        return f"{self.path}:{line + 1}: {field or '(top level)'}: {message}"
 
 
 def _message(err: Any) -> str:
@@ -295,7 +291,7 @@ def _message(err: Any) -> str:
 def _plain(node: Any) -> Any:
     """ruamel's round-trip types as plain Python, so strict validation sees ordinary values."""
     if isinstance(node, dict):
-        return {str(k) if not isinstance(k, (int, float, bool)) else k: _plain(v) for k, v in node.items()}
+        return {_plain(k): _plain(v) for k, v in node.items()}
     if isinstance(node, list):
         return [_plain(v) for v in node]
     if isinstance(node, bool) or node is None:
