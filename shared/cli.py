@@ -14,6 +14,7 @@ PROVIDERS = (
     "modules.console.cli",      # console, echo, hz, pub
     "shared.cgda.cli",          # select, learn, recognize
     "shared.robot.cli",         # robot urdf / robot fk
+    "modules.camera_tracker.cli",  # track
 )
 
 app = typer.Typer(no_args_is_help=True, add_completion=False,

@@ -1,0 +1,3 @@
+from modules.camera_tracker.module import CameraTracker
+
+raise SystemExit(CameraTracker.main())

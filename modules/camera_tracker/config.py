@@ -1,0 +1,241 @@
+"""Tracker configuration files (YAML): the camera, the objects to segment, surfaces, derived features.
+
+Everything is checked when the file is loaded, so an impossible HSV range or a derived feature
+naming an unknown object fails at start with the file, line and field, not as a silent zero.
+
+    camera: {width: 640, height: 480, fx: 525, fy: 525, cx: 319.5, cy: 239.5, depth: true}
+    extrinsics: [[0, 0, 1, -0.044], [-1, 0, 0, 0], [0, -1, 0, 0.72], [0, 0, 0, 1]]  # root ← optical, m
+    objects:
+      - name: marker
+        colour: {hsv: [{lo: [20, 150, 150], hi: [35, 255, 255]}]}
+        depth_offset: 17.7        # mm from the seen surface to the object's centre
+        features: [x, y, z]       # publish only these (all by default)
+      - name: red
+        colour: {algorithm: redMinusGreen, threshold: 55}
+    surfaces:
+      - {name: wall, region: [[0, 0], [639, 0], [639, 479], [0, 479]],
+         bare: {hsv: [...]}, paint: {hsv: [...]}}
+    derived:
+      - name: blocks
+        features:
+          - {name: x1-x2, op: diff, a: red.x, b: green.x}
+          - {name: dist, op: distance, a: red, b: green}
+"""
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated, Literal
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+from ruamel.yaml import YAML
+from ruamel.yaml.error import YAMLError
+
+from modules.dart_sim.scene import _line_of
+from shared.bus import validate_chunk
+
+BLOB_FEATURES = (("u", "px"), ("v", "px"), ("area", "px"), ("hue", "hsv"), ("saturation", "hsv"),
+                 ("value", "hsv"), ("angle", "deg"), ("bx", "px"), ("by", "px"), ("bw", "px"), ("bh", "px"))
+XYZ = (("x", "mm"), ("y", "mm"), ("z", "mm"))
+
+Triple = tuple[int, int, int]
+Name = Annotated[str, Field(min_length=1)]
+
+
+class ConfigError(ValueError):
+    """A tracker config that cannot be used; the message names the file, line and field."""
+
+
+class _Spec(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class HSVRange(_Spec):
+    """Inclusive OpenCV HSV bounds: H in 0..180, S and V in 0..255."""
+    lo: Triple
+    hi: Triple
+
+    @model_validator(mode="after")
+    def _bounds(self) -> "HSVRange":
+        top = (180, 255, 255)
+        for ch, lo, hi, mx in zip("HSV", self.lo, self.hi, top):
+            if not 0 <= lo <= hi <= mx:
+                raise ValueError(f"{ch} range [{lo}, {hi}] must satisfy 0 <= lo <= hi <= {mx} "
+                                 f"(split a red hue range that wraps round 180 into two ranges)")
+        return self
+
+
+class ColourSpec(_Spec):
+    """What counts as the colour: HSV ranges (any of them), or one of the lab's ColorRegionDetector
+    algorithms: an RGB channel minus another, above `threshold`."""
+    algorithm: Literal["hsv", "redMinusGreen", "redMinusBlue", "greenMinusRed", "greenMinusBlue",
+                       "blueMinusRed", "blueMinusGreen"] = "hsv"
+    hsv: tuple[HSVRange, ...] = ()
+    threshold: int = Field(55, ge=0, le=255)
+
+    @model_validator(mode="after")
+    def _one_rule(self) -> "ColourSpec":
+        if self.algorithm == "hsv" and not self.hsv:
+            raise ValueError("algorithm hsv needs at least one range in `hsv`")
+        if self.algorithm != "hsv" and self.hsv:
+            raise ValueError(f"algorithm {self.algorithm} uses `threshold`, not `hsv` ranges")
+        return self
+
+
+class ObjectSpec(_Spec):
+    name: Name
+    colour: ColourSpec
+    open: int = Field(3, ge=0, le=31)       # morphological opening kernel (px): removes specks
+    close: int = Field(3, ge=0, le=31)      # closing kernel (px): fills holes
+    min_area: int = Field(20, ge=1)         # px; smaller blobs are noise
+    blobs: int = Field(1, ge=1, le=16)      # the N largest; published as <name>-0 … <name>-(N-1)
+    depth_offset: float = Field(0.0, ge=0)  # mm from the seen surface to the centre, along the ray
+    features: tuple[str, ...] | None = None
+
+    @field_validator("name")
+    @classmethod
+    def _chunk(cls, v: str) -> str:
+        return validate_chunk(v, "object name")
+
+
+class SurfaceSpec(_Spec):
+    """A surface whose painted share is a feature: paint / (paint + bare) pixels inside `region`."""
+    name: Name
+    bare: ColourSpec
+    paint: ColourSpec
+    region: tuple[tuple[int, int], ...] | None = None   # polygon (u, v) px; the whole image if absent
+    min_area: int = Field(50, ge=1)
+
+    @field_validator("name")
+    @classmethod
+    def _chunk(cls, v: str) -> str:
+        return validate_chunk(v, "surface name")
+
+    @field_validator("region")
+    @classmethod
+    def _polygon(cls, v: tuple[tuple[int, int], ...] | None) -> tuple[tuple[int, int], ...] | None:
+        if v is not None and len(v) < 3:
+            raise ValueError("a region polygon needs at least 3 (u, v) points")
+        return v
+
+
+class DerivedFeature(_Spec):
+    """value: a; diff: a − b; absdiff: |a − b| (a, b as `object.feature`); distance: between
+    objects a and b (their x y z)."""
+    name: Name
+    op: Literal["value", "diff", "absdiff", "distance"]
+    a: str
+    b: str | None = None
+
+    @model_validator(mode="after")
+    def _operands(self) -> "DerivedFeature":
+        if (self.op == "value") != (self.b is None):
+            raise ValueError(f"op {self.op} takes {'one operand (a)' if self.op == 'value' else 'a and b'}")
+        return self
+
+
+class DerivedSpec(_Spec):
+    name: Name
+    features: tuple[DerivedFeature, ...] = Field(min_length=1)
+
+    @field_validator("name")
+    @classmethod
+    def _chunk(cls, v: str) -> str:
+        return validate_chunk(v, "derived group name")
+
+
+class CameraSpec(_Spec):
+    width: int = Field(640, gt=0)
+    height: int = Field(480, gt=0)
+    fx: float = Field(525.0, gt=0)
+    fy: float = Field(525.0, gt=0)
+    cx: float = 319.5
+    cy: float = 239.5
+    depth: bool = True                      # frames come with a registered depth image (mm)
+
+
+class TrackerConfig(_Spec):
+    camera: CameraSpec = CameraSpec()
+    extrinsics: tuple[tuple[float, float, float, float], ...] | None = None
+    objects: tuple[ObjectSpec, ...] = ()
+    surfaces: tuple[SurfaceSpec, ...] = ()
+    derived: tuple[DerivedSpec, ...] = ()
+
+    @field_validator("extrinsics")
+    @classmethod
+    def _rigid(cls, v):
+        if v is None:
+            return v
+        m = np.array(v, float)
+        if m.shape != (4, 4) or not np.allclose(m[3], [0, 0, 0, 1]) \
+                or not np.allclose(m[:3, :3] @ m[:3, :3].T, np.eye(3), atol=1e-6):
+            raise ValueError("extrinsics must be a 4×4 rigid transform (root ← optical frame, metres)")
+        return v
+
+    @model_validator(mode="after")
+    def _references(self) -> "TrackerConfig":
+        names = [n for o in self.objects for n in self.published(o)] + [s.name for s in self.surfaces] \
+            + [d.name for d in self.derived]
+        dup = sorted({n for n in names if names.count(n) > 1})
+        if dup:
+            raise ValueError(f"names must be unique across objects, surfaces and derived groups: {dup}")
+        if not (self.objects or self.surfaces):
+            raise ValueError("nothing to track: give `objects` or `surfaces`")
+        every = self.all_features()
+        for o in self.objects:
+            unknown = [f for f in o.features or () if f not in every]
+            if unknown:
+                raise ValueError(f"object {o.name}: unknown feature(s) {unknown}; choose from {list(every)}")
+        available = {o.name: set(every) for o in self.objects if o.blobs == 1}
+        for group in self.derived:
+            for f in group.features:
+                for ref in (f.a, f.b):
+                    if ref is None:
+                        continue
+                    if f.op == "distance":
+                        ok = ref in available and {"x", "y", "z"} <= available[ref]
+                        need = "an object (blobs: 1) with x y z"
+                    else:
+                        obj, _, feat = ref.partition(".")
+                        ok = feat in available.get(obj, ())
+                        need = "object.feature of an object with blobs: 1"
+                    if not ok:
+                        raise ValueError(f"derived {group.name}.{f.name}: {ref!r} is not {need}")
+        return self
+
+    def _table(self) -> dict[str, str]:
+        return dict(BLOB_FEATURES[:2] + (XYZ if self.camera.depth else ()) + BLOB_FEATURES[2:])
+
+    def all_features(self) -> tuple[str, ...]:
+        """Every feature a blob can have with this camera (x y z only with depth)."""
+        return tuple(self._table())
+
+    def feature_names(self, obj: ObjectSpec) -> tuple[tuple[str, ...], tuple[str, ...]]:
+        """(names, units) an object publishes, in its `features` order (all by default)."""
+        table = self._table()
+        names = tuple(obj.features) if obj.features is not None else tuple(table)
+        return names, tuple(table[n] for n in names)
+
+    @staticmethod
+    def published(obj: ObjectSpec) -> list[str]:
+        """The names an object's observations carry: itself, or one per blob."""
+        return [obj.name] if obj.blobs == 1 else [f"{obj.name}-{k}" for k in range(obj.blobs)]
+
+
+def load_config(path: str | Path) -> TrackerConfig:
+    """Reads a tracker config; errors name the file, line and field."""
+    path = Path(path)
+    try:
+        doc = YAML(typ="rt").load(path.read_text())
+    except OSError as e:
+        raise ConfigError(f"{path}: cannot read tracker config: {e.strerror}") from None
+    except YAMLError as e:
+        raise ConfigError(f"{path}: not valid YAML: {e}") from None
+    try:
+        return TrackerConfig.model_validate(doc if doc is not None else {})
+    except ValidationError as e:
+        first = e.errors()[0]
+        where = ".".join(str(k) for k in first["loc"]) or "(top level)"
+        line = _line_of(doc, first["loc"])
+        msg = first["msg"].removeprefix("Value error, ")
+        raise ConfigError(f"{path}:{line if line else '?'}: {where}: {msg}") from None
