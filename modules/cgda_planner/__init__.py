@@ -1,0 +1,1 @@
+"""The CGDA planner: action library, learn / recognize / execute jobs, reports."""

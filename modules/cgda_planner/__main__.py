@@ -1,0 +1,3 @@
+from modules.cgda_planner.module import Planner
+
+raise SystemExit(Planner.main())

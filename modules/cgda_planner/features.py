@@ -1,0 +1,106 @@
+"""What the planner can ask the simulator to measure, and how a rollout becomes features.
+
+An action's features are matched by name with what a rollout (or the live scene) reports:
+
+| feature | unit | meaning |
+|---|---|---|
+| `X` `Y` `Z` | mm | the tracked object's centroid (the object the arm holds), robot root frame |
+| `painted` | % | share of the wall's squares painted |
+| `painted_Y` `painted_Z` | mm | centroid of the painted squares (the wall's centre while none is) |
+
+% painted alone says how much is painted, not where; the centroid of the painted region (what a
+colour tracker reports for the painted colour) pins down which square was added at each point,
+so the demonstrated order of the squares is part of the goal.
+"""
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from modules.dart_sim.rollout import RolloutReply
+from modules.dart_sim.scene import PaintWall, WallSpec
+
+SPATIAL = ("X", "Y", "Z")
+WALL = ("painted", "painted_Y", "painted_Z")
+KNOWN = SPATIAL + WALL
+
+
+class FeatureError(ValueError):
+    """An action asks for a feature the simulator cannot measure."""
+
+
+class FeatureMap:
+    """Builds `[…, F]` feature arrays in the order of an action's `names`."""
+
+    def __init__(self, names: Sequence[str], wall: WallSpec | None = None) -> None:
+        self.names = tuple(names)
+        unknown = [n for n in self.names if n not in KNOWN]
+        if unknown:
+            raise FeatureError(f"features {unknown} cannot be measured in simulation; known: {list(KNOWN)}")
+        if not self.names:
+            raise FeatureError("an action needs at least one feature")
+        self.wall = PaintWall(wall) if wall is not None else None
+        if self.wall is None and set(self.names) & set(WALL):
+            raise FeatureError(f"features {sorted(set(self.names) & set(WALL))} need a scene with a paint wall")
+
+    @property
+    def spatial(self) -> bool:
+        """True when every feature is a position (success is then a distance per point)."""
+        return set(self.names) <= set(SPATIAL)
+
+    @property
+    def squares(self) -> int:
+        return len(self.wall.centres) if self.wall else 0
+
+    def painted_centroid(self, order: Sequence[int]) -> np.ndarray:
+        """(Y, Z) in mm of the squares in `order`; the wall's centre when empty."""
+        assert self.wall is not None
+        centres = self.wall.centres[list(order)] if len(order) else self.wall.centres
+        return 1000.0 * centres[:, 1:].mean(axis=0)
+
+    def row(self, xyz_mm: np.ndarray, percent: float, order: Sequence[int]) -> np.ndarray:
+        """The features of one instant: object position (mm), % painted, squares painted so far."""
+        values = {"X": xyz_mm[0], "Y": xyz_mm[1], "Z": xyz_mm[2], "painted": percent}
+        if self.wall is not None:
+            values["painted_Y"], values["painted_Z"] = self.painted_centroid(order)
+        return np.array([values[n] for n in self.names], dtype=float)
+
+    def from_rollout(self, reply: RolloutReply) -> np.ndarray:
+        """`[B, T, F]` from a rollout reply (positions, % after each point, order painted)."""
+        columns = {"X": reply.xyz[..., 0], "Y": reply.xyz[..., 1], "Z": reply.xyz[..., 2],
+                   "painted": reply.painted}
+        if self.wall is not None and {"painted_Y", "painted_Z"} & set(self.names):
+            counts = np.rint(reply.painted / 100.0 * self.squares).astype(int)
+            centroid = np.empty((*counts.shape, 2))
+            for b, order in enumerate(reply.order):
+                # running means of the painted centres: row k is the centroid of the first k squares
+                running = np.vstack([self.painted_centroid([]),
+                                     1000.0 * np.cumsum(self.wall.centres[order, 1:], axis=0)
+                                     / np.arange(1, len(order) + 1)[:, None]])
+                centroid[b] = running[np.minimum(counts[b], len(order))]
+            columns["painted_Y"], columns["painted_Z"] = centroid[..., 0], centroid[..., 1]
+        return np.stack([columns[n] for n in self.names], axis=-1).astype(float)
+
+    def order_of(self, generalized: np.ndarray) -> list[int] | None:
+        """The squares a generalized PAINT trajectory adds, in order, when it carries % and centroid.
+
+        Between two points with n and n + 1 squares, the new square's centre is
+        (n + 1)·c' − n·c; it is matched to the nearest centre. None when the trajectory does not say.
+        """
+        if self.wall is None or not set(WALL) <= set(self.names):
+            return None
+        idx = [self.names.index(n) for n in WALL]
+        pct, yz = generalized[:, idx[0]], generalized[:, idx[1:]] / 1000.0
+        counts = np.rint(pct / 100.0 * self.squares).astype(int)
+        order: list[int] = []
+        prev_n, prev_c = 0, np.zeros(2)
+        for n, c in zip(counts, yz):
+            if n == prev_n + 1:
+                new = n * c - prev_n * prev_c
+                free = [i for i in range(self.squares) if i not in order]
+                order.append(min(free, key=lambda i: float(np.linalg.norm(self.wall.centres[i, 1:] - new))))
+            elif n != prev_n:
+                return None                          # several squares at once: the order is not defined
+            prev_n, prev_c = n, c
+        return order

@@ -1,0 +1,247 @@
+"""One execution job: evolve the winner in simulation, checkpoint every point, perform it, report.
+
+`ExecuteRequest` is what `execute ACTION --strategy … --optimizer … --arm … --joints … --seed …`
+asks, validated before anything runs. `Job.run()` is the whole job on the calling thread; the
+planner runs it on a worker thread and reads `job.progress` / publishes what `on_progress` gets.
+"""
+from __future__ import annotations
+
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any, Literal
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
+
+from modules.dart_sim.scene import WallSpec
+from shared.bus import Node
+from shared.cgda.execution import STRATEGIES, Execution, ExecutionResult, Progress
+from shared.cgda.generalization import GeneralizedAction
+from shared.robot.model import Part
+
+from . import report
+from .features import FeatureMap
+from .performance import Performance, Performer
+from .rollouts import SimRollouts
+
+EXIT_OK, EXIT_FAILED, EXIT_NOT_MET = 0, 1, 3
+
+
+class RequestError(ValueError):
+    """An `execute` request that cannot run; the message names the option."""
+
+
+class Cancelled(Exception):
+    """Raised from the progress callback to stop an evolution mid-point."""
+
+
+class ExecuteRequest(BaseModel):
+    """What to execute and how; the defaults are the thesis's (Algorithm 1, ε = 20 mm)."""
+    model_config = ConfigDict(extra="forbid", frozen=True)
+    action: str
+    strategy: Literal["full", "individual", "iet"] = "iet"
+    optimizer: Literal["ga", "cmaes"] = "cmaes"
+    arm: str = "rightArm"
+    joints: tuple[int, ...] = (0, 1, 3)
+    seed: int = 0
+    points: int | None = Field(None, ge=2, description="points of the generalized trajectory; None: its interval points")
+    metric: Literal["euclidean", "dtw"] = "euclidean"
+    epsilon: float = Field(20.0, ge=0, allow_inf_nan=False, description="the evolution's ε stop")
+    tolerance: float | None = Field(None, gt=0, allow_inf_nan=False,
+                                    description="spatial success: every point within this (default ε)")
+    options: dict[str, float | int | None] = Field(default_factory=dict, description="optimizer options")
+    substeps: int = Field(10, ge=1, le=1000)
+    perform: bool = True
+    segment: float = Field(1.0, gt=0, le=30, description="seconds per point when performing")
+
+    @field_validator("joints")
+    @classmethod
+    def _distinct(cls, v: tuple[int, ...]) -> tuple[int, ...]:
+        if not v or len(set(v)) != len(v):
+            raise ValueError(f"joints must be distinct indices, got {list(v)}")
+        return v
+
+    @classmethod
+    def from_words(cls, action: Any, words: list[Any]) -> ExecuteRequest:
+        """`execute ACTION --strategy iet --joints (0 1 3) --seed 2 …` → a validated request."""
+        fields: dict[str, Any] = {"action": str(action)}
+        if len(words) % 2:
+            raise RequestError(f"options come in pairs --name value, got {words}")
+        for flag, value in zip(words[::2], words[1::2]):
+            name = str(flag).removeprefix("--").replace("-", "_")
+            if not str(flag).startswith("--") or name not in cls.model_fields or name == "action":
+                raise RequestError(f"unknown option {flag!r}; options: "
+                                   f"{', '.join('--' + n for n in cls.model_fields if n != 'action')}")
+            fields[name] = value
+        return cls.parse(fields)
+
+    @classmethod
+    def parse(cls, fields: dict[str, Any]) -> ExecuteRequest:
+        try:
+            return cls.model_validate(fields)
+        except ValidationError as e:
+            first = e.errors()[0]
+            where = ".".join(str(x) for x in first["loc"])
+            raise RequestError(f"execute: --{where}: {first['msg']} (got {first.get('input')!r})") from None
+
+    def check_against(self, part: Part) -> None:
+        bad = [j for j in self.joints if not 0 <= j < part.dof]
+        if bad:
+            raise RequestError(f"execute: joints {bad} are out of range for {self.arm}, which has joints "
+                               f"0..{part.dof - 1} ({', '.join(part.joint_names)})")
+        if self.strategy not in STRATEGIES:
+            raise RequestError(f"execute: unknown strategy {self.strategy!r}")
+
+
+@dataclass
+class JobState:
+    """What `status` and the progress key report."""
+    state: str = "running"          # running, performing, done, failed, cancelled
+    point: int = 0
+    points: int = 0
+    generation: int = 0
+    evaluations: int = 0
+    best_fitness: float = float("nan")
+    text: str = ""
+    exit_code: int | None = None
+
+
+@dataclass
+class Job:
+    """An execution in its run folder; `run()` blocks until it ends (or `cancel` is set)."""
+    node: Node
+    folder: report.RunFolder
+    request: ExecuteRequest
+    model: GeneralizedAction
+    part: Part
+    wall: WallSpec | None
+    prefix: str = "teoSim"
+    on_progress: Callable[[JobState], None] = lambda state: None
+    cancel: threading.Event = field(default_factory=threading.Event)
+    state: JobState = field(default_factory=JobState)
+
+    def target(self) -> np.ndarray:
+        r = self.request
+        return self.model.points if r.points is None else self.model.sample(r.points)
+
+    def run(self) -> JobState:
+        try:
+            self._run()
+        except Cancelled:
+            self._set(state="cancelled", text="cancelled; the checkpoint keeps the points decided so far")
+        except Exception as exc:
+            self._set(state="failed", text=f"{type(exc).__name__}: {exc}", exit_code=EXIT_FAILED)
+        return self.state
+
+    def _set(self, **changes: Any) -> None:
+        for k, v in changes.items():
+            setattr(self.state, k, v)
+        self.on_progress(self.state)
+
+    def _progress(self, p: Progress) -> None:
+        if self.cancel.is_set():
+            raise Cancelled()
+        self._set(point=p.point, points=p.points, generation=p.generation, evaluations=p.evaluations,
+                  best_fitness=p.best_fitness)
+
+    def _run(self) -> None:
+        r, t0 = self.request, time.perf_counter()
+        target = self.target()
+        features = FeatureMap(self.model.feature_names, self.wall)
+        start = np.zeros(self.part.dof)                     # the scene's reset pose
+        bounds = np.column_stack([self.part.lower[list(r.joints)], self.part.upper[list(r.joints)]])
+        evaluate = SimRollouts(self.node, r.arm, r.joints, start, features, self.prefix, r.substeps)
+        execution = Execution(evaluate, bounds, strategy=r.strategy, optimizer=r.optimizer,
+                              optimizer_options=r.options, metric=r.metric, epsilon=r.epsilon)
+        steps = self.folder.load_steps()
+        resumed_from = sum(len(s.joints) for s in steps)
+        self._set(points=len(target), point=resumed_from, evaluations=sum(s.evaluations for s in steps),
+                  text=f"resuming at point {resumed_from + 1}" if steps else "evolving")
+        for step in execution.steps(target, r.seed, done=steps, progress=self._progress):
+            steps.append(step)
+            self.folder.save_steps(steps)
+            self._set(point=step.stop, text=f"point {step.stop}/{len(target)} decided, error "
+                                            f"{step.errors.max():.3g}")
+        result = ExecutionResult(r.strategy, tuple(steps))
+        evolution_s = time.perf_counter() - t0
+        # the winner as one whole trajectory, as the robot will move through it
+        simulated = evaluate(result.joints[None])[0]
+        simulated_order = evaluate.last_orders[0]
+        performance = None
+        if r.perform:
+            self._set(state="performing", text="streaming the winner through the controller manager")
+            performer = Performer(self.node, r.arm, list(r.joints), self.part.lower, self.part.upper, features,
+                                  self.prefix, segment=r.segment)
+            performance = performer.perform(start, result.joints, self.cancel)
+        summary = summarize(r, self.model, target, features, result, simulated, simulated_order, performance,
+                            resumed_from, evolution_s, time.perf_counter() - t0, sorted(evaluate.workers))
+        self.folder.write_summary(summary)
+        plot(self.folder.path, self.model, target, result, simulated, performance)
+        self._set(state="done", exit_code=EXIT_OK if summary["success"] else EXIT_NOT_MET,
+                  text=f"{'success' if summary['success'] else 'criterion not met'}: {summary['criterion']}; "
+                       f"report in {self.folder.path}")
+
+
+def _errors(a: np.ndarray, b: np.ndarray) -> list[float]:
+    return np.linalg.norm(a - b, axis=1).tolist()
+
+
+def summarize(r: ExecuteRequest, model: GeneralizedAction, target: np.ndarray, features: FeatureMap,
+              result: ExecutionResult, simulated: np.ndarray, simulated_order: list[int],
+              performance: Performance | None, resumed_from: int, evolution_s: float, wall_s: float,
+              workers: list[str]) -> dict[str, Any]:
+    """The JSON summary, with the success criterion of the action's kind.
+
+    Spatial actions (X Y Z): every point within ε, for the simulated winner and the performance.
+    Wall actions: every square painted, in the order the generalized trajectory demonstrates.
+    """
+    out: dict[str, Any] = {
+        "action": r.action, "request": r.model_dump(), "strategy": r.strategy, "optimizer": r.optimizer,
+        "seed": r.seed, "arm": r.arm, "joints": list(r.joints), "features": list(features.names),
+        "points": len(target), "evaluations": result.evaluations, "generations": sum(s.generations for s in result.steps),
+        "evolution_seconds": evolution_s, "wall_seconds": wall_s, "resumed_from_point": resumed_from,
+        "rollout_workers": workers,
+        "generalized": target.tolist(), "winner_joints": result.joints.tolist(),
+        "simulated": simulated.tolist(), "simulated_error": _errors(simulated, target),
+        "per_point": [{"point": s.start + k + 1, "error": float(s.errors[k]), "evaluations": s.evaluations,
+                       "seconds": s.seconds} for s in result.steps for k in range(len(s.joints))],
+    }
+    out["max_error"] = max(out["simulated_error"])
+    checks = {"simulated": (simulated, simulated_order)}
+    if performance is not None:
+        out["performed"] = performance.measured.tolist()
+        out["performed_error"] = _errors(performance.measured, target)
+        out["performed_max_error"] = max(out["performed_error"])
+        out["performed_joints"] = performance.joints.tolist()
+        out["camera"] = None if performance.camera is None else performance.camera.tolist()
+        out["camera_error"] = None if performance.camera is None else _errors(performance.camera, target)
+        checks["performed"] = (performance.measured, performance.order)
+    if features.wall is not None:
+        expected = features.order_of(target)
+        out["squares"] = features.squares
+        out["demonstrated_order"] = expected
+        out["squares_painted"] = {k: len(order) for k, (_, order) in checks.items()}
+        out["order_painted"] = {k: order for k, (_, order) in checks.items()}
+        ok = {k: expected is not None and order == expected and len(order) == features.squares
+              for k, (_, order) in checks.items()}
+        out["criterion"] = "all squares painted, in the demonstrated order"
+    else:
+        tolerance = r.epsilon if r.tolerance is None else r.tolerance
+        ok = {k: bool(np.all(np.linalg.norm(f - target, axis=1) < tolerance)) for k, (f, _) in checks.items()}
+        out["criterion"] = f"every point within {tolerance:g} {model.features[0].unit}".rstrip()
+    out["success_by"] = ok
+    out["success"] = all(ok.values())
+    return out
+
+
+def plot(folder, model: GeneralizedAction, target: np.ndarray, result: ExecutionResult, simulated: np.ndarray,
+         performance: Performance | None) -> None:
+    units = [f.unit for f in model.features]
+    report.features_plot(folder / "features.png", model.feature_names, units, target, simulated,
+                         None if performance is None else performance.measured,
+                         None if performance is None else performance.camera)
+    report.fitness_plot(folder / "fitness.png", result.steps)
+    report.time_plot(folder / "time_per_point.png", result.steps)
+
