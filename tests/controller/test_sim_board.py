@@ -139,3 +139,34 @@ def test_state_stream_and_movj_within_5mm(rig: Rig) -> None:
     assert last.names == [j.name for j in ARM.joints] and last.mode == ["pos"] * 6
     with pytest.raises(RpcError, match="out of reach"):
         rig.cartesian.call("movj", 2.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+
+
+def test_movl_follows_a_line_and_movv_stops(rig: Rig) -> None:
+    rig.rpc.call("set", "vels", [40.0] * 6)
+    rig.rpc.call("set", "accs", [400.0] * 6)
+    start_q = [10.0, 10.0, 0.0, 40.0, 0.0, 10.0]
+    rig.rpc.call("set", "poss", start_q)
+    assert wait_until(lambda: rig.rpc.call("get", "dons"), 5.0)
+    start = np.array(rig.cartesian.call("stat")[1:7])
+    goal = start + np.array([0.0, 0.0, 0.03, 0.0, 0.0, 0.0])
+    rig.cartesian.call("set", "cptd", 0.5)
+    assert rig.cartesian.call("movl", *goal.tolist()) == "ok"
+    off_line = []
+    while rig.cartesian.call("stat")[0] == "cclc":
+        p = fk(ARM, rig.hw.positions())[:3, 3]
+        off_line.append(np.linalg.norm(p[:2] - start[:2]))      # the line is vertical
+        time.sleep(0.05)
+    assert rig.cartesian.call("wait", 5.0) == "ok"
+    time.sleep(0.3)
+    assert np.linalg.norm(fk(ARM, rig.hw.positions())[:3, 3] - goal[:3]) < 0.005
+    assert off_line and max(off_line) < 0.01
+    assert rig.rpc.call("get", "icmd", "cmds") == ["posd"] * 6
+    rig.cartesian.call("movv", 0.0, 0.0, -0.02, 0.0, 0.0, 0.0)
+    time.sleep(0.5)
+    assert rig.cartesian.call("stat")[0] == "ccvc"
+    rig.cartesian.call("stop")
+    time.sleep(0.2)
+    z = fk(ARM, rig.hw.positions())[2, 3]
+    assert z < goal[2] - 0.003                                   # it moved down, then
+    time.sleep(0.3)
+    assert fk(ARM, rig.hw.positions())[2, 3] == pytest.approx(z, abs=0.002)   # it holds
