@@ -1,0 +1,1 @@
+"""Recorder (datadumper) and player (dataplayer) of demonstrations in YARP's log layout."""

@@ -1,0 +1,3 @@
+from modules.recorder.recorder import Recorder
+
+raise SystemExit(Recorder.main())

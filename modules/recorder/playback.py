@@ -1,0 +1,214 @@
+"""The player (YARP's dataplayer): a recorded demonstration back onto keys with its original timing.
+
+Reads the recorder's layout (`<demo>/<key>/data.log` + `info.log`) or the lab's, as in the
+icra2018 logs (`<action>/<stream>/data-N.log`, no info file: pass `--number N`). Each stream is
+timed on its own clock from its first sample (the lab's streams disagree by minutes), scaled by
+`--speed`, optionally looped. Messages keep their recorded stamps, so a replay recorded again
+gives the same files. A last line cut short by a crash is dropped with a warning.
+"""
+from __future__ import annotations
+
+import argparse
+import heapq
+import logging
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from shared.bus import join
+from shared.bus import messages as msg
+from shared.module import Module
+
+
+class PlaybackError(ValueError):
+    """A log that cannot be replayed; names the file and line."""
+
+
+@dataclass(frozen=True)
+class Stream:
+    """One key's recording: times (s), values (N×M) and what the messages were."""
+    key: str
+    schema: str
+    object: str
+    names: tuple[str, ...]
+    units: tuple[str, ...]
+    t: np.ndarray
+    values: np.ndarray
+    source: Path
+
+    def message(self, i: int) -> msg.Features | msg.JointState:
+        if self.schema == "cgda.JointState/1":
+            return msg.JointState(names=list(self.names), position=self.values[i], stamp=float(self.t[i]))
+        return msg.Features(object=self.object, names=list(self.names), values=self.values[i],
+                            units=list(self.units), stamp=float(self.t[i]))
+
+
+def _rows(path: Path) -> np.ndarray:
+    """`id timestamp values…` lines as numbers; an unterminated last line (a crash) is dropped."""
+    text = path.read_text()
+    lines = text.split("\n")
+    if lines[-1].strip():
+        logging.getLogger(__name__).warning("%s: last line is cut short (a crash?); dropped", path)
+    lines = lines[:-1]
+    rows: list[list[float]] = []
+    for n, line in enumerate(lines, 1):
+        if not line.strip() or line.startswith("#"):
+            continue
+        try:
+            row = [float(tok) for tok in line.split()]
+        except ValueError:
+            raise PlaybackError(f"{path}:{n}: not a line of numbers: {line[:60]!r}") from None
+        if len(row) < 3 or (rows and len(row) != len(rows[0])):
+            raise PlaybackError(f"{path}:{n}: {len(row)} fields, expected id timestamp values "
+                                f"({len(rows[0]) if rows else '≥3'} fields)")
+        if not np.isfinite(row).all():
+            raise PlaybackError(f"{path}:{n}: non-finite value")
+        rows.append(row)
+    if not rows:
+        raise PlaybackError(f"{path}: no samples")
+    return np.array(rows)
+
+
+def _info(path: Path) -> dict[str, str]:
+    out = {}
+    if path.is_file():
+        for line in path.read_text().splitlines():
+            name, sep, value = line.partition(": ")
+            if sep and not line.startswith("["):
+                out[name.strip()] = value.strip()
+    return out
+
+
+def read_stream(data: Path, stream: str) -> Stream:
+    """A data file and the info.log beside it (if any); `stream` is its folder relative to the demo."""
+    rows = _rows(data)
+    info = _info(data.parent / "info.log")
+    width = rows.shape[1] - 2
+    names = tuple(info["names"].split()) if "names" in info else tuple(f"col{i}" for i in range(width))
+    units = tuple(info.get("units", "").split()) or ("",) * width
+    if len(names) != width or len(units) != width:
+        raise PlaybackError(f"{data.parent / 'info.log'}: {len(names)} names / {len(units)} units for "
+                            f"{width} value columns in {data}")
+    key = info.get("key") or stream
+    return Stream(key, info.get("schema", "cgda.Features/1"), info.get("object") or stream.rsplit("/", 1)[-1],
+                  names, units, rows[:, 1], rows[:, 2:], data)
+
+
+def read_demonstration(folder: Path, number: int | None = None) -> list[Stream]:
+    """Every stream of one demonstration: `*/data.log` under `folder`, or `*/data-N.log` with `number`."""
+    name = "data.log" if number is None else f"data-{number}.log"
+    files = sorted(folder.rglob(name))
+    if not files:
+        hint = "" if number is not None else " (lab logs are data-N.log: give the demonstration number)"
+        raise PlaybackError(f"{folder}: no {name} files{hint}")
+    streams = []
+    for f in files:
+        stream = f.parent.relative_to(folder).as_posix()
+        if stream == ".":
+            stream = folder.name
+        streams.append(read_stream(f, stream))
+    return streams
+
+
+class Schedule:
+    """When each sample is due, in seconds from the start of playback, all streams merged in order."""
+
+    def __init__(self, streams: list[Stream], speed: float) -> None:
+        if not speed > 0:
+            raise ValueError(f"speed must be > 0, got {speed}")
+        self.streams, self.speed = streams, speed
+        self.duration = max((s.t[-1] - s.t[0]) for s in streams) / speed
+        self.rewind()
+
+    def rewind(self) -> None:
+        self._heap = [(0.0, k, 0) for k in range(len(self.streams))]
+        heapq.heapify(self._heap)
+
+    def due(self, elapsed: float) -> list[tuple[int, int]]:
+        """(stream, row) pairs due by `elapsed` s, in time order, each returned once."""
+        out = []
+        while self._heap and self._heap[0][0] <= elapsed:
+            _, k, i = heapq.heappop(self._heap)
+            out.append((k, i))
+            s = self.streams[k]
+            if i + 1 < len(s.t):
+                heapq.heappush(self._heap, ((s.t[i + 1] - s.t[0]) / self.speed, k, i + 1))
+        return out
+
+    @property
+    def finished(self) -> bool:
+        return not self._heap
+
+
+class Player(Module):
+    """Replays a recorded demonstration onto its keys (dataplayer)."""
+    name = "player"
+    period = 0.002
+
+    @classmethod
+    def add_arguments(cls, parser: argparse.ArgumentParser) -> None:
+        parser.add_argument("folder", type=Path, help="a demonstration folder, or a lab action folder with --number")
+        parser.add_argument("--number", type=int, default=None, help="demonstration N of lab logs (data-N.log)")
+        parser.add_argument("--speed", type=float, default=1.0, help="time factor: 2 plays twice as fast")
+        parser.add_argument("--loop", action="store_true", help="start over at the end")
+        parser.add_argument("--key-prefix", default="", help="prepended to every key")
+        parser.add_argument("--paused", action="store_true", help="wait for 'play' over RPC")
+        parser.add_argument("--exit-at-end", action="store_true", help="end the module when playback ends")
+
+    def configure(self, args: argparse.Namespace) -> None:
+        self.streams = read_demonstration(args.folder, args.number)
+        self.schedule = Schedule(self.streams, args.speed)
+        self.pubs = []
+        for s in self.streams:
+            cls = msg.JointState if s.schema == "cgda.JointState/1" else msg.Features
+            self.pubs.append(self.node.publisher(join(args.key_prefix, s.key), cls, latched=False))
+        self.sent = [0] * len(self.streams)
+        self.loops = 0
+        self.playing = not args.paused
+        self._t0 = time.monotonic()
+        self._elapsed = 0.0
+        self.vocabulary.add("play", self._play, help="start or resume playback")
+        self.vocabulary.add("pause", self._pause, help="hold playback where it is")
+        self.vocabulary.add("rewind", self._rewind, help="back to the first sample")
+        self.log.info("%d stream(s), %.2f s at speed %g: %s", len(self.streams), self.schedule.duration,
+                      args.speed, ", ".join(p.key for p in self.pubs))
+
+    def update(self) -> None:
+        if not self.playing:
+            return
+        self._elapsed = time.monotonic() - self._t0
+        for k, i in self.schedule.due(self._elapsed):
+            self.pubs[k].put(self.streams[k].message(i))
+            self.sent[k] += 1
+        if self.schedule.finished:
+            self.loops += 1
+            if self.args.loop:
+                self._rewind()
+            elif self.args.exit_at_end:
+                self.stop()
+            else:
+                self.playing = False
+
+    def _play(self) -> str:
+        if self.schedule.finished:
+            self._rewind()
+        self._t0 = time.monotonic() - self._elapsed
+        self.playing = True
+        return "playing"
+
+    def _pause(self) -> str:
+        self.playing = False
+        return "paused"
+
+    def _rewind(self) -> str:
+        self.schedule.rewind()
+        self._elapsed, self._t0 = 0.0, time.monotonic()
+        return "rewound"
+
+    def status(self) -> dict[str, Any]:
+        return {"playing": self.playing, "elapsed": self._elapsed, "duration": self.schedule.duration,
+                "loops": self.loops, "sent": {p.key: n for p, n in zip(self.pubs, self.sent)},
+                "finished": self.schedule.finished}

@@ -1,0 +1,1 @@
+"""`python -m modules.recorder.player`: the dataplayer (code in modules/recorder/playback.py)."""

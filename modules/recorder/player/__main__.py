@@ -1,0 +1,3 @@
+from modules.recorder.playback import Player
+
+raise SystemExit(Player.main())

@@ -1,0 +1,115 @@
+"""The recorder module (YARP's datadumper): any set of keys into one folder per demonstration.
+
+`<dir>/<action>/<NNN>/<key>/data.log` (+ `info.log`), NNN counting demonstrations from 001.
+Controlled over `recorder/rpc` — `start`, `stop`, `next` — so from the console or a script.
+Samples are written from Zenoh's callback as they arrive (nothing is queued to be lost); a
+sample that cannot be recorded is counted, logged once per burst and dropped.
+"""
+from __future__ import annotations
+
+import argparse
+import re
+import shutil
+import threading
+from pathlib import Path
+from typing import Any
+
+import zenoh
+
+from shared.bus import RpcError, validate_chunk, validate_key
+from shared.bus.codec import DecodeError, Header
+from shared.bus.node import BurstLog
+from shared.module import Module
+
+from .dump import StreamWriter, flatten
+
+_DEMO = re.compile(r"^\d{3,}$")
+
+
+class Recorder(Module):
+    """Records keys into YARP datadumper files, one folder per demonstration."""
+    name = "recorder"
+    period = 0.1
+
+    @classmethod
+    def add_arguments(cls, parser: argparse.ArgumentParser) -> None:
+        parser.add_argument("--key", action="append", required=True,
+                            help="key expression to record (repeatable; wildcards record each key matched)")
+        parser.add_argument("--dir", type=Path, default=Path("demos"), help="root folder of the recordings")
+        parser.add_argument("--action", default="action", help="action name: the folder under --dir")
+        parser.add_argument("--start", action="store_true", help="start the first demonstration at once")
+
+    def configure(self, args: argparse.Namespace) -> None:
+        self.keys = [validate_key(k) for k in args.key]
+        self.root = args.dir / validate_chunk(args.action, "action name")
+        self.lock = threading.Lock()
+        self.demo: Path | None = None
+        self.writers: dict[str, StreamWriter] = {}
+        self.rejected = 0
+        self.done: list[str] = []
+        self._warn = BurstLog(self.log)
+        self.vocabulary.add("start", self._start_demo, help="begin the next demonstration; replies its folder")
+        self.vocabulary.add("stop", self._stop_demo, help="end the demonstration; replies samples per key")
+        self.vocabulary.add("next", self._next_demo, help="stop, then start the next demonstration")
+        for key in self.keys:
+            self.node.keys["sub"].add(key)
+            self.node.session.declare_subscriber(key, self._on_sample)
+        if args.start:
+            self._start_demo()
+
+    def _on_sample(self, sample: zenoh.Sample) -> None:
+        key = str(sample.key_expr)
+        with self.lock:
+            if self.demo is None:
+                return
+            try:
+                row = flatten(key, str(sample.encoding), sample.payload.to_bytes())
+                header = Header.unpack(sample.attachment.to_bytes() if sample.attachment else None)
+                writer = self.writers.get(key)
+                if writer is None:
+                    writer = self.writers[key] = StreamWriter(self.demo.joinpath(*key.split("/")), key, row)
+                writer.write(header.seq if header else -1, row)
+            except DecodeError as exc:
+                self.rejected += 1
+                self._warn(f"not recorded: {exc} [{self.rejected} so far]")
+
+    # -- RPC -----------------------------------------------------------------------------------
+    def _start_demo(self) -> str:
+        with self.lock:
+            if self.demo is not None:
+                raise RpcError(f"already recording {self.demo}; 'stop' or 'next' first")
+            self.root.mkdir(parents=True, exist_ok=True)
+            used = [int(p.name) for p in self.root.iterdir() if p.is_dir() and _DEMO.match(p.name)]
+            self.demo = self.root / f"{max(used, default=0) + 1:03d}"
+            self.demo.mkdir()
+            self.log.info("recording %s", self.demo)
+            return str(self.demo)
+
+    def _stop_demo(self) -> dict[str, Any]:
+        with self.lock:
+            if self.demo is None:
+                raise RpcError("not recording; 'start' first")
+            counts = {k: w.samples for k, w in self.writers.items()}
+            for w in self.writers.values():
+                w.close()
+            demo, self.demo, self.writers = self.demo, None, {}
+        if not counts:                       # nothing arrived: leave no empty demonstration behind
+            shutil.rmtree(demo)
+        else:
+            self.done.append(str(demo))
+        self.log.info("stopped %s: %s", demo, counts or "no samples")
+        return {"folder": str(demo), "samples": counts}
+
+    def _next_demo(self) -> str:
+        self._stop_demo()
+        return self._start_demo()
+
+    def status(self) -> dict[str, Any]:
+        with self.lock:
+            return {"recording": str(self.demo) if self.demo else None, "keys": self.keys,
+                    "samples": {k: w.samples for k, w in self.writers.items()},
+                    "rejected": self.rejected, "demonstrations": list(self.done)}
+
+    def close(self) -> None:
+        if self.demo is not None:
+            self._stop_demo()

@@ -1,0 +1,152 @@
+"""Recorder and player between real processes: record → replay → record is identical, the icra2018
+logs replay with their timing, a crash leaves whole lines, bad samples are dropped and counted."""
+from __future__ import annotations
+
+import os
+import signal
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from modules.recorder.playback import PlaybackError, Schedule, read_demonstration
+from shared.bus import messages as msg
+from shared.cgda.data import read_demonstration as cgda_read
+from tests.support import wait_until
+
+pytestmark = pytest.mark.timeout(60)
+ICRA = Path(__file__).resolve().parents[2] / ".." / "shared" / "datasets" / "icra2018"
+
+
+def _lines(path: Path) -> list[str]:
+    return path.read_text().splitlines() if path.exists() else []
+
+
+def _columns(path: Path) -> np.ndarray:
+    """The timestamp and value columns (the id column is the sender's sequence number)."""
+    return np.array([[float(x) for x in line.split()[1:]] for line in _lines(path)])
+
+
+def test_record_replay_record_gives_identical_values(bus, tmp_path: Path) -> None:
+    first, second = tmp_path / "first", tmp_path / "second"
+    bus.spawn("-m", "modules.recorder", "--key", "tracker/*/features", "--key", "teoSim/hw/leftArm/state",
+              "--dir", str(first), "--action", "clean", name="recorder")
+    node = bus.node()
+    rpc = node.client("recorder/rpc")
+    marker = node.publisher("tracker/marker/features", msg.Features, latched=False)
+    arm = node.publisher("teoSim/hw/leftArm/state", msg.JointState, latched=False)
+    assert marker.wait_matching(5) and arm.wait_matching(5)
+    folder = Path(rpc.call("start"))
+    assert folder == first / "clean" / "001"
+    rng = np.random.default_rng(1)
+    t0 = 1_700_000_000.0
+    for i in range(40):
+        xyz = rng.normal(size=3) * 100 + [500, 0, 200]
+        marker.put(msg.Features(object="marker", names=["x", "y", "z"], units=["mm"] * 3, values=xyz,
+                                valid=i % 10 != 5, stamp=t0 + i / 30 + 1e-7 * rng.random()))
+        if i % 3 == 0:
+            arm.put(msg.JointState(names=[f"j{k}" for k in range(6)], position=rng.normal(size=6) * 30,
+                                   stamp=t0 + i / 30))
+        time.sleep(0.005)
+    data = folder / "tracker" / "marker" / "features" / "data.log"
+    assert wait_until(lambda: len(_lines(data)) == 36, 5)          # 4 invalid samples are not numbers
+    reply = rpc.call("stop")
+    assert reply["samples"] == {"tracker/marker/features": 36, "teoSim/hw/leftArm/state": 14}
+    info = (data.parent / "info.log").read_text()
+    assert "Type: Bottle;" in info and "names: x y z" in info and "invalid: 4" in info
+    demo = cgda_read(data)                                          # what `cgda learn` reads, as it is
+    assert demo.values.shape == (36, 3)
+
+    # replay at 4× onto the same keys into a second recorder
+    bus.spawn("-m", "modules.recorder", "--name", "again", "--key", "tracker/*/features", "--key",
+              "teoSim/hw/leftArm/state", "--dir", str(second), "--action", "clean", "--start", name="again")
+    player = bus.spawn("-m", "modules.recorder.player", str(folder), "--speed", "4", "--exit-at-end",
+                       name="player")
+    assert player.wait(timeout=20) == 0
+    again = node.client("again/rpc")
+    assert wait_until(lambda: sum(again.call("status")["samples"].values()) == 50, 5)
+    again.call("stop")
+    for stream in ("tracker/marker/features", "teoSim/hw/leftArm/state"):
+        a, b = first / "clean" / "001" / stream / "data.log", second / "clean" / "001" / stream / "data.log"
+        assert np.array_equal(_columns(a), _columns(b)), stream
+        assert [line.split()[1:] for line in _lines(a)] == [line.split()[1:] for line in _lines(b)]
+
+
+def test_the_icra2018_logs_replay_with_their_timing(bus) -> None:
+    if not ICRA.is_dir():
+        pytest.skip(f"icra2018 data set not found at {ICRA} (it sits beside the project as ../shared)")
+    streams = read_demonstration(ICRA / "iron", number=4)
+    assert {s.key for s in streams} == {"jr3", "paintSquaresOnScreen", "teo/leftArm", "teo/rightArm"}
+    arm = next(s for s in streams if s.key == "teo/leftArm")
+    node = bus.node()
+    got: list[tuple[float, msg.Features]] = []
+    node.subscriber("play/teo/leftArm", msg.Features, latched=False,
+                    on_message=lambda m: got.append((time.monotonic(), m)))
+    speed = 10.0
+    player = bus.spawn("-m", "modules.recorder.player", str(ICRA / "iron"), "--number", "4", "--speed",
+                       str(speed), "--key-prefix", "play", "--exit-at-end", name="player")
+    assert player.wait(timeout=30) == 0
+    assert wait_until(lambda: len(got) >= len(arm.t), 3)
+    assert len(got) == len(arm.t)
+    assert got[0][1].names == [f"col{i}" for i in range(7)] and got[0][1].object == "leftArm"
+    assert np.array_equal(got[-1][1].values, arm.values[-1]) and got[-1][1].stamp == arm.t[-1]
+    played = got[-1][0] - got[0][0]
+    recorded = (arm.t[-1] - arm.t[0]) / speed
+    assert abs(played - recorded) < 0.1 * recorded + 0.05, (played, recorded)
+
+
+def test_a_killed_recorder_leaves_whole_lines_and_loses_at_most_the_last_sample(bus, tmp_path: Path) -> None:
+    proc = bus.spawn("-m", "modules.recorder", "--key", "tracker/m/features", "--dir", str(tmp_path),
+                     "--start", name="recorder")
+    node = bus.node()
+    pub = node.publisher("tracker/m/features", msg.Features, latched=False)
+    assert pub.wait_matching(5)
+    data = tmp_path / "action" / "001" / "tracker" / "m" / "features" / "data.log"
+    for i in range(20):
+        pub.put(msg.Features(object="m", names=["a", "b"], values=np.array([i, i * 0.1]), stamp=10.0 + i))
+        assert wait_until(lambda: len(_lines(data)) == i + 1, 3), f"sample {i} not on disk before the next"
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait(timeout=5)
+    demo = cgda_read(data)
+    assert demo.values.shape == (20, 2) and demo.t[-1] == 29.0
+    assert data.read_text().endswith("\n")
+
+
+def test_bad_samples_are_dropped_and_counted_and_recording_goes_on(bus, tmp_path: Path) -> None:
+    bus.spawn("-m", "modules.recorder", "--key", "tracker/**", "--dir", str(tmp_path), name="recorder")
+    node = bus.node()
+    rpc = node.client("recorder/rpc")
+    pub = node.publisher("tracker/m/features", msg.Features, latched=False)
+    assert pub.wait_matching(5)
+    with pytest.raises(Exception, match="not recording"):
+        rpc.call("stop")
+    rpc.call("start")
+    pub.put(msg.Features(object="m", names=["a"], values=np.array([1.0]), stamp=1.0))
+    pub.put(msg.Features(object="m", names=["a", "b"], values=np.array([1.0]), stamp=2.0))       # 1 value, 2 names
+    pub.put(msg.Features(object="m", names=["a"], values=np.array([np.nan]), stamp=3.0))         # NaN, valid
+    node.session.put("tracker/m/features", b"\xc1", encoding="application/msgpack;cgda.Features/1")
+    node.session.put("tracker/x/debug", b"", encoding="application/msgpack;cgda.Image/1")         # not recordable
+    pub.put(msg.Features(object="m", names=["a"], values=np.array([2.0]), stamp=4.0))
+    assert wait_until(lambda: rpc.call("status")["rejected"] == 4, 5)
+    assert wait_until(lambda: rpc.call("status")["samples"] == {"tracker/m/features": 2}, 5)
+    folder = rpc.call("next")
+    assert folder.endswith("002")
+    assert rpc.call("stop")["samples"] == {}
+    assert not Path(folder).exists()                  # an empty demonstration leaves nothing behind
+
+
+def test_player_reads_cut_logs_and_refuses_broken_ones(tmp_path: Path) -> None:
+    stream = tmp_path / "demo" / "s"
+    stream.mkdir(parents=True)
+    (stream / "data.log").write_text("0 1.0 5\n1 1.5 6\n2 2.0 7\n3 2.")       # a crash cut the last line
+    (s,) = read_demonstration(tmp_path / "demo")
+    assert s.key == "s" and s.values[:, 0].tolist() == [5, 6, 7]
+    schedule = Schedule([s], speed=2.0)
+    assert schedule.due(0.0) == [(0, 0)] and schedule.due(0.3) == [(0, 1)] and schedule.due(9) == [(0, 2)]
+    assert schedule.finished
+    (stream / "data.log").write_text("0 1.0 5\n1 1.5 x\n")
+    with pytest.raises(PlaybackError, match=r"data.log:2: not a line of numbers"):
+        read_demonstration(tmp_path / "demo")
+    with pytest.raises(PlaybackError, match="give the demonstration number"):
+        read_demonstration(tmp_path / "nothing-here")
