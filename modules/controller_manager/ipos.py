@@ -34,8 +34,7 @@ HEARTBEAT_TIME = 0x1017
 # Modes of operation (0x6060) for the YARP modes, as TEO's embedded-PID driver sets them.
 OPMODE = {"idl": 0, "pos": 1, "vel": 3, "posd": 8, "torq": -5}
 
-# Controlword commands and statusword state masks (CiA 402).
-CW_SHUTDOWN, CW_SWITCH_ON, CW_ENABLE, CW_DISABLE_VOLTAGE, CW_QUICK_STOP = 0x06, 0x07, 0x0F, 0x00, 0x02
+# Controlword bits beyond the CiA 402 state commands (those are canopen.profiles.p402.State402).
 CW_NEW_SETPOINT, CW_CHANGE_IMMEDIATELY, CW_FAULT_RESET = 0x10, 0x20, 0x80
 
 SAMPLING_PERIOD = 0.001     # s, the emulated drive's control loop (Drive.sampling_period on the master)
