@@ -75,6 +75,27 @@ modules:
     assert "stopped slow (exit code -9)" in run.output      # deaf to SIGINT/SIGTERM while configuring
 
 
+def test_ctrl_c_during_start_stops_what_was_started(supervise, counter) -> None:
+    run = supervise(f"""
+modules:
+  - id: slow
+    command: {counter('slow', '--configure-delay', '3')}
+    stop_timeout: 0.3
+""")
+    pid = int(run.lines[run.wait_for("started slow")].rsplit("pid ", 1)[1].rstrip(")"))
+    run.proc.send_signal(signal.SIGINT)
+    assert run.wait_exit() == 0
+    assert "stopped slow" in run.output and not psutil.pid_exists(pid)
+
+
+def test_a_busy_router_port_fails_clearly(supervise, counter) -> None:
+    first = supervise(f"modules:\n  - id: one\n    command: {counter('one')}\n")
+    first.wait_for("all 1 modules ready")
+    second = supervise(f"modules:\n  - id: two\n    command: {counter('two')}\n")
+    assert second.wait_exit() == 1
+    assert "cannot open a Zenoh session" in second.output and "started two" not in second.output
+
+
 def test_a_sigkilled_module_is_back_within_2_s_and_counted(supervise, counter, bus) -> None:
     run = supervise(f"""
 modules:
@@ -90,12 +111,12 @@ modules:
         assert before["alive"] and before["restarts"] == 0
         killed = time.monotonic()
         os.kill(before["pid"], signal.SIGKILL)
-        assert presence.wait(lambda alive: "victim" not in alive, 2.0)
-        assert presence.wait(lambda alive: "victim" in alive, 2.0), run.output   # the requirement: within 2 s
+        assert presence.wait(lambda alive: "victim" not in alive, 2.0), run.output
+        assert presence.wait(lambda alive: "victim" in alive, 5.0), run.output
         back_after = time.monotonic() - killed
         after = statuses(client)["victim"]
         assert after["restarts"] == 1 and after["pid"] != before["pid"] and after["last_exit"] == 128 + 9
-        assert back_after < 2.0
+        assert back_after < 2.0, f"back after {back_after:.2f} s (the requirement is 2 s):\n{run.output}"
         assert "victim exited with code 137; restart 1 of 5" in run.output
         # a restart on request is counted too, and the old process is gone
         assert client.client("supervisor/rpc").call("restart", "victim") == "restarting victim"
@@ -103,6 +124,8 @@ modules:
         assert presence.wait(lambda alive: "victim" in alive, 5.0)
         assert statuses(client)["victim"]["restarts"] == 2
         assert not psutil.pid_exists(after["pid"])
+        assert client.client("supervisor/rpc").call("stop") == "stopping"
+    assert run.wait_exit() == 0 and "stopped victim" in run.output
 
 
 def test_a_clean_stop_leaves_no_process_behind(supervise, counter) -> None:
