@@ -57,10 +57,10 @@ def counter() -> Callable[..., str]:
 class SupervisorProcess:
     """`python -m modules.supervisor APP` with its output collected line by line."""
 
-    def __init__(self, app: Path, run_dir: Path) -> None:
+    def __init__(self, app: Path, run_dir: Path, *flags: str) -> None:
         self.run_dir = run_dir
-        self.proc = subprocess.Popen([sys.executable, "-m", "modules.supervisor", str(app), "--run-dir", str(run_dir)],
-                                     cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        self.proc = subprocess.Popen([sys.executable, "-m", "modules.supervisor", str(app), "--run-dir", str(run_dir),
+                                      *flags], cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
         self.lines: list[str] = []
         self.closed = False
         self._new = threading.Condition()
@@ -113,14 +113,19 @@ class SupervisorProcess:
 
 
 @pytest.fixture
-def supervise(tmp_path: Path, bus: Bus) -> Iterator[Callable[[str], SupervisorProcess]]:
-    """supervise(modules_yaml) writes an app on this test's bus and starts a supervisor on it."""
+def supervise(tmp_path: Path, bus: Bus) -> Iterator[Callable[[str | Path], SupervisorProcess]]:
+    """supervise(modules_yaml) writes an app on this test's bus and starts a supervisor on it;
+    supervise(path) runs an existing app file moved onto this test's bus by --listen/--namespace."""
     started: list[SupervisorProcess] = []
 
-    def start(body: str) -> SupervisorProcess:
-        app = tmp_path / f"app{len(started)}.yaml"
-        app.write_text(bus.header() + body)
-        started.append(SupervisorProcess(app, tmp_path / f"run{len(started)}"))
+    def start(app: str | Path) -> SupervisorProcess:
+        run_dir = tmp_path / f"run{len(started)}"
+        if isinstance(app, Path):
+            started.append(SupervisorProcess(app, run_dir, "--listen", bus.endpoint, "--namespace", bus.namespace))
+        else:
+            path = tmp_path / f"app{len(started)}.yaml"
+            path.write_text(bus.header() + app)
+            started.append(SupervisorProcess(path, run_dir))
         return started[-1]
 
     yield start

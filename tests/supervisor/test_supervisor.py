@@ -205,3 +205,14 @@ def test_cgda_ls_fails_fast_when_nothing_is_there(bus) -> None:
     assert ls.returncode == 1
     assert f"nothing answers on {bus.endpoint} within 0.5 s" in ls.stderr
     assert time.monotonic() - started < 10
+
+
+@pytest.mark.timeout(90)
+def test_the_demo_app_runs_the_simulator_under_its_control_board(supervise, bus) -> None:
+    run = supervise(ROOT / "apps" / "demo_bus.yaml")
+    run.wait_for("all 2 modules ready", timeout=60)
+    assert run.index("sim ready") < run.index("started control")
+    with bus.client() as client:
+        encoders = client.client("teoSim/leftArm/rpc", timeout=5.0).call("get", "encs")
+        assert len(encoders) == 6 and all(abs(e) < 1.0 for e in encoders)
+        assert {row["id"]: row["state"] for row in statuses(client).values()} == {"sim": "running", "control": "running"}
