@@ -128,6 +128,22 @@ modules:
     assert run.wait_exit() == 0 and "stopped victim" in run.output
 
 
+def test_restarts_back_off_exponentially_and_give_up_at_the_maximum(supervise, counter) -> None:
+    run = supervise(f"""
+modules:
+  - id: crashy
+    command: {counter('crashy', '--exit-after', '10', '--exit-code', '3')}
+    restart: on-failure
+    max_restarts: 2
+    backoff: 0.05
+""")
+    assert run.wait_exit() == 1           # nothing left running and not every module exited 0
+    assert "crashy exited with code 3; restart 1 of 2 in 0.05 s" in run.output
+    assert "crashy exited with code 3; restart 2 of 2 in 0.1 s" in run.output
+    assert "crashy exited with code 3 after 2 restarts" in run.output
+    assert (run.run_dir / "logs" / "crashy.log").read_text().count("started pid") == 3
+
+
 def test_a_clean_stop_leaves_no_process_behind(supervise, counter) -> None:
     run = supervise(f"""
 modules:
