@@ -1,0 +1,3 @@
+from modules.demonstrator.module import Demonstrator
+
+raise SystemExit(Demonstrator.main())

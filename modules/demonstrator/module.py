@@ -1,0 +1,91 @@
+"""The scripted demonstrator: moves the scene's objects through the simulator's RPC as a person
+would, and brackets each repetition with `start` / `stop` on the recorder.
+
+Per repetition: the objects are put at their start and held still for `--settle` s (so the
+camera sees them before recording), the recorder starts, the poses stream at 50 Hz, the recorder
+stops. After `--count` repetitions the module ends; its exit status says whether all went well.
+"""
+from __future__ import annotations
+
+import argparse
+import time
+from typing import Any, Iterator
+
+import numpy as np
+
+from shared.bus import RpcError, validate_chunk
+from shared.module import Module
+
+from .actions import ACTIONS, RATE, Demonstration, demonstration
+
+
+class Demonstrator(Module):
+    """Scripted demonstrations of CLEAN, MOVE, PAINT and the block task in the simulator."""
+    name = "demonstrator"
+    period = 1.0 / RATE
+
+    @classmethod
+    def add_arguments(cls, parser: argparse.ArgumentParser) -> None:
+        parser.add_argument("--action", choices=ACTIONS, required=True)
+        parser.add_argument("--count", type=int, default=5, help="repetitions to record")
+        parser.add_argument("--bad", type=int, default=0, help="the last N repetitions are done wrong")
+        parser.add_argument("--duration", type=float, default=5.0, help="mean duration of a repetition (s)")
+        parser.add_argument("--settle", type=float, default=0.5, help="still time before recording (s)")
+        parser.add_argument("--seed", type=int, default=0)
+        parser.add_argument("--recorder", default="recorder", help="the recorder module's name")
+        parser.add_argument("--sim", default=None, help="simulator RPC key (default <prefix>/sim/rpc)")
+
+    def configure(self, args: argparse.Namespace) -> None:
+        if not 0 <= args.bad <= args.count or args.count < 1:
+            raise ValueError(f"--count {args.count} must be ≥ 1 and --bad {args.bad} within 0..count")
+        self.sim = self.node.client(args.sim or self.key("sim", "rpc"), timeout=5.0)
+        self.recorder = self.node.client(f"{validate_chunk(args.recorder, 'recorder name')}/rpc", timeout=5.0)
+        self.rng = np.random.default_rng(args.seed)
+        self.recorded: list[dict[str, Any]] = []
+        self.exit_code = 0
+        self.sim.call("scene")              # both must answer before anything moves
+        self.recorder.call("status")
+        self._script = self._run()
+
+    def _run(self) -> Iterator[None]:
+        """One step per update: a generator keeps the script readable and the module responsive."""
+        a = self.args
+        for i in range(a.count):
+            demo = demonstration(a.action, self.rng, bad=i >= a.count - a.bad, duration=a.duration)
+            self._pose(demo, 0)
+            yield from self._wait(a.settle)
+            folder = self.recorder.call("start")
+            t0 = time.monotonic()
+            for k in range(len(demo.t)):
+                self._pose(demo, k)
+                while time.monotonic() - t0 < demo.t[k] + 1 / RATE:
+                    yield
+            reply = self.recorder.call("stop")
+            self.recorded.append({"folder": folder, "bad": demo.bad, "samples": reply["samples"]})
+            self.log.info("repetition %d/%d%s: %s", i + 1, a.count, " (done wrong)" if demo.bad else "", reply)
+
+    def _wait(self, seconds: float) -> Iterator[None]:
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            yield
+
+    def _pose(self, demo: Demonstration, k: int) -> None:
+        for obj, path in demo.paths.items():
+            self.sim.call("set", "pose", obj, *map(float, path[k]))
+
+    def update(self) -> None:
+        try:
+            next(self._script)
+        except StopIteration:
+            self.log.info("recorded %d demonstration(s) of %s", len(self.recorded), self.args.action)
+            self.stop()
+        except RpcError as exc:
+            self.log.error("demonstration aborted: %s", exc)
+            self.exit_code = 1
+            self.stop()
+
+    def status(self) -> dict[str, Any]:
+        return {"action": self.args.action, "recorded": self.recorded}
+
+    def run(self, args: argparse.Namespace) -> int:
+        return super().run(args) or self.exit_code
