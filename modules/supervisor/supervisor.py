@@ -170,9 +170,10 @@ class Supervisor:
             self._sweep()
 
     def _on_signal(self, signum: int, _frame: object) -> None:
+        """Only signal-safe steps: a flag (seen by the readiness loop within 20 ms) and a
+        SimpleQueue put (seen by the run loop); taking a lock here could deadlock the main thread."""
         self._stop_requested = True
         self._events.put(("stop", 0))
-        self._wake.set()
 
     # -- starting ----------------------------------------------------------------------------------
     def _start_all(self) -> bool:
