@@ -107,6 +107,9 @@ class Subscriber(Generic[T]):
     no Python thread hop. A callback runs on the subscriber's Zenoh thread, in order; it may
     publish (as zenoh's z_pong does) but must not block. Samples that do not decode as `cls` are
     counted in `errors`, logged once per burst and dropped.
+
+    Because decoding happens when a sample is read, `received` and `errors` count what has been
+    read (or handed to the callback), not what is waiting in the ring buffer.
     """
 
     def __init__(self, node: "Node", key: str, cls: type[T], depth: int = 8,
