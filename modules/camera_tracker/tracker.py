@@ -1,8 +1,8 @@
 """Colour-region tracking (thesis ch. 4, 7.1–7.2): a frame in, named object features out, no I/O.
 
 Per object: a colour mask (HSV ranges, or the lab's channel differences such as red minus
-green), morphological opening and closing, the largest blob (or the N largest) by connected
-components, then its pixel centroid, area, mean H S V, orientation from second moments, bounding
+green), morphological opening and closing, the largest blob (or the N largest) by outer
+contour, then its pixel centroid, area, mean H S V, orientation from second moments, bounding
 box and — with depth — its 3-D centroid in mm, back-projected with the intrinsics at the blob's
 median depth and moved into the robot's root frame by the extrinsics. Surfaces give the painted
 share of a region; derived groups combine objects (differences, distances) as in the block task.
@@ -79,11 +79,12 @@ class Tracker:
         """Features of one RGB frame (and its registered depth in mm)."""
         self.check(rgb, depth)
         hsv = cv2.cvtColor(rgb, cv2.COLOR_RGB2HSV)
+        planes = cv2.split(rgb)
         out: list[Observation] = []
         measured: dict[str, dict[str, float]] = {}
         self.blobs = {}
         for obj in self.config.objects:
-            blobs = self._blobs(obj, rgb, hsv, depth)
+            blobs = self._blobs(obj, self.mask(obj.colour, planes, hsv), hsv, depth)
             self.blobs[obj.name] = blobs
             names, units = self.config.feature_names(obj)
             for k, label in enumerate(self.config.published(obj)):
@@ -92,7 +93,7 @@ class Tracker:
                     measured[obj.name] = feats
                 out.append(_observation(label, names, units, feats))
         for surf in self.config.surfaces:
-            out.append(self._painted(surf, rgb, hsv))
+            out.append(self._painted(surf, planes, hsv))
         for group in self.config.derived:
             names = tuple(f.name for f in group.features)
             units = tuple("mm" if f.op == "distance" else "" for f in group.features)
@@ -104,37 +105,42 @@ class Tracker:
 
     # -- segmentation --------------------------------------------------------------------------
     @staticmethod
-    def mask(colour: ColourSpec, rgb: np.ndarray, hsv: np.ndarray) -> np.ndarray:
-        """255 where a pixel has the colour."""
+    def mask(colour: ColourSpec, planes: tuple[np.ndarray, ...], hsv: np.ndarray) -> np.ndarray:
+        """255 where a pixel has the colour; `planes` are the frame's R, G, B channels."""
         if colour.algorithm == "hsv":
             mask = cv2.inRange(hsv, colour.hsv[0].lo, colour.hsv[0].hi)
             for r in colour.hsv[1:]:
                 mask |= cv2.inRange(hsv, r.lo, r.hi)
             return mask
         plus, minus = (_CHANNEL[c.lower()] for c in colour.algorithm.replace("Minus", " ").split())
-        diff = cv2.subtract(rgb[:, :, plus], rgb[:, :, minus])
+        diff = cv2.subtract(planes[plus], planes[minus])
         return cv2.threshold(diff, colour.threshold, 255, cv2.THRESH_BINARY)[1]
 
-    def _blobs(self, obj: ObjectSpec, rgb: np.ndarray, hsv: np.ndarray, depth: np.ndarray | None) -> list[Blob]:
-        mask = self.mask(obj.colour, rgb, hsv)
+    def _blobs(self, obj: ObjectSpec, mask: np.ndarray, hsv: np.ndarray, depth: np.ndarray | None) -> list[Blob]:
         opening, closing = self._kernels[obj.name]
         if opening is not None:
             mask = cv2.morphologyEx(mask, cv2.MORPH_OPEN, opening)
         if closing is not None:
             mask = cv2.morphologyEx(mask, cv2.MORPH_CLOSE, closing)
-        count, labels, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8)
-        order = [k for k in np.argsort(-stats[1:, cv2.CC_STAT_AREA]) + 1
-                 if stats[k, cv2.CC_STAT_AREA] >= obj.min_area][:obj.blobs]
+        # outer contours, largest first (several times faster than labelling every pixel)
+        contours = sorted(cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)[0],
+                          key=cv2.contourArea, reverse=True)
         blobs = []
-        for k in order:
-            x, y, w, h = (int(v) for v in stats[k, :4])
-            inside = (labels[y:y + h, x:x + w] == k).astype(np.uint8)
-            blob = self._measure(obj, inside, (x, y, w, h), hsv, depth)
+        for contour in contours:
+            if len(blobs) == obj.blobs:
+                break
+            x, y, w, h = cv2.boundingRect(contour)
+            inside = np.zeros((h, w), np.uint8)
+            cv2.drawContours(inside, [contour], -1, 255, cv2.FILLED, offset=(-x, -y))
+            inside &= mask[y:y + h, x:x + w]                   # holes stay out
+            if cv2.countNonZero(inside) < obj.min_area:
+                continue
+            blob = self._measure(obj, inside, contour, (x, y, w, h), hsv, depth)
             if blob is not None:
                 blobs.append(blob)
         return blobs
 
-    def _measure(self, obj: ObjectSpec, inside: np.ndarray, box: tuple[int, int, int, int],
+    def _measure(self, obj: ObjectSpec, inside: np.ndarray, contour: np.ndarray, box: tuple[int, int, int, int],
                  hsv: np.ndarray, depth: np.ndarray | None) -> Blob | None:
         x, y, w, h = box
         m = cv2.moments(inside, binaryImage=True)
@@ -151,8 +157,7 @@ class Tracker:
             if z.size == 0:            # colour without a depth return: no 3-D centroid to give
                 return None
             feats.update(zip("xyz", self.back_project(u, v, float(np.median(z)), obj.depth_offset)))
-        contour = cv2.findContours(inside, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE, offset=(x, y))[0]
-        return Blob(feats, max(contour, key=cv2.contourArea))
+        return Blob(feats, contour)
 
     def back_project(self, u: float, v: float, z_mm: float, offset_mm: float = 0.0) -> np.ndarray:
         """Pixel and optical-axis depth → point (mm) in the root frame, or the camera's without extrinsics."""
@@ -169,9 +174,9 @@ class Tracker:
         cv2.fillPoly(mask, [np.array(surf.region, np.int32)], 255)
         return mask
 
-    def _painted(self, surf: SurfaceSpec, rgb: np.ndarray, hsv: np.ndarray) -> Observation:
+    def _painted(self, surf: SurfaceSpec, planes: tuple[np.ndarray, ...], hsv: np.ndarray) -> Observation:
         region = self._regions[surf.name]
-        paint, bare = self.mask(surf.paint, rgb, hsv), self.mask(surf.bare, rgb, hsv)
+        paint, bare = self.mask(surf.paint, planes, hsv), self.mask(surf.bare, planes, hsv)
         if region is not None:
             paint, bare = paint & region, bare & region
         p, b = cv2.countNonZero(paint), cv2.countNonZero(bare)
