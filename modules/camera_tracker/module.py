@@ -19,7 +19,7 @@ from shared.bus.node import BurstLog
 from shared.module import Module
 
 from .config import load_config
-from .sources import Frame, SourceError, open_frames
+from .sources import Frame, SourceError, is_device, open_frames
 from .tracker import FrameError, Observation, Tracker
 
 PAIR_WINDOW = 4        # colour frames kept waiting for their depth frame before one is dropped
@@ -55,7 +55,8 @@ class CameraTracker(Module):
         parser.add_argument("--source", default=None,
                             help="a video file, image folder or camera device index instead of the bus")
         parser.add_argument("--depth-folder", type=Path, default=None, help="16-bit depth PNGs for --source FOLDER")
-        parser.add_argument("--fps", type=float, default=30.0, help="frame rate of an image folder")
+        parser.add_argument("--fps", type=float, default=30.0,
+                            help="frames per second played from a video file or image folder")
         parser.add_argument("--debug-every", type=int, default=5,
                             help="publish the annotated image every N frames (0: never)")
 
@@ -73,6 +74,8 @@ class CameraTracker(Module):
         self._source: Iterator[Frame] | None = None
         if args.source is not None:
             self._source = open_frames(args.source, args.depth_folder, args.fps)
+            if not is_device(args.source):
+                self.period = 1.0 / args.fps        # a file plays at its rate; a device paces itself
             return
         self.rgb_key = args.rgb or self.key("xtion", "rgb")
         self.depth_key = args.depth or self.key("xtion", "depth")

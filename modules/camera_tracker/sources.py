@@ -40,10 +40,16 @@ def _images(folder: Path) -> list[Path]:
     return files
 
 
+def is_device(source: str | Path) -> bool:
+    """A camera device index ("0") or node ("/dev/video0"), as opposed to a file or folder."""
+    text = str(source)
+    return text.isdigit() or text.startswith("/dev/video")
+
+
 def open_frames(source: str | Path, depth_folder: Path | None = None, fps: float = 30.0) -> Iterator[Frame]:
     """Frames of a video file, an image folder or a device ("0", "/dev/video0")."""
     text = str(source)
-    if text.isdigit() or text.startswith("/dev/video"):
+    if is_device(text):
         return _capture(int(text) if text.isdigit() else text, live=True, fps=fps)
     path = Path(source)
     if path.is_dir():
