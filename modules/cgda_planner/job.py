@@ -172,8 +172,9 @@ class Job:
         performance = None
         if r.perform:
             self._set(state="performing", text="streaming the winner through the controller manager")
-            performer = Performer(self.node, r.arm, list(r.joints), self.part.lower, self.part.upper, features,
-                                  self.prefix, segment=r.segment)
+            performer = Performer(self.node, r.arm, list(r.joints), self.part.lower, self.part.upper,
+                                  np.array([j.max_velocity for j in self.part.joints]), features, self.prefix,
+                                  segment=r.segment)
             performance = performer.perform(start, result.joints, self.cancel)
         summary = summarize(r, self.model, target, features, result, simulated, simulated_order, performance,
                             resumed_from, evolution_s, time.perf_counter() - t0, sorted(evaluate.workers))
@@ -181,7 +182,7 @@ class Job:
         plot(self.folder.path, self.model, target, result, simulated, performance)
         self._set(state="done", exit_code=EXIT_OK if summary["success"] else EXIT_NOT_MET,
                   text=f"{'success' if summary['success'] else 'criterion not met'}: {summary['criterion']}; "
-                       f"report in {self.folder.path}")
+                       f"report in {self.folder.path.resolve()}")
 
 
 def _errors(a: np.ndarray, b: np.ndarray) -> list[float]:
@@ -195,7 +196,8 @@ def summarize(r: ExecuteRequest, model: GeneralizedAction, target: np.ndarray, f
     """The JSON summary, with the success criterion of the action's kind.
 
     Spatial actions (X Y Z): every point within ε, for the simulated winner and the performance.
-    Wall actions: every square painted, in the order the generalized trajectory demonstrates.
+    Wall actions: exactly the squares the generalized trajectory demonstrates (all 16 for the thesis's
+    PAINT), painted in its order.
     """
     out: dict[str, Any] = {
         "action": r.action, "request": r.model_dump(), "strategy": r.strategy, "optimizer": r.optimizer,
@@ -224,9 +226,8 @@ def summarize(r: ExecuteRequest, model: GeneralizedAction, target: np.ndarray, f
         out["demonstrated_order"] = expected
         out["squares_painted"] = {k: len(order) for k, (_, order) in checks.items()}
         out["order_painted"] = {k: order for k, (_, order) in checks.items()}
-        ok = {k: expected is not None and order == expected and len(order) == features.squares
-              for k, (_, order) in checks.items()}
-        out["criterion"] = "all squares painted, in the demonstrated order"
+        ok = {k: expected is not None and order == expected for k, (_, order) in checks.items()}
+        out["criterion"] = f"the {len(expected or [])} demonstrated squares painted, in the demonstrated order"
     else:
         tolerance = r.epsilon if r.tolerance is None else r.tolerance
         ok = {k: bool(np.all(np.linalg.norm(f - target, axis=1) < tolerance)) for k, (f, _) in checks.items()}

@@ -4,7 +4,7 @@ dynamic simulation, and the features measured while the arm moves.
 The scene is reset first (arm at its zero pose, a clean wall), every joint of the arm is put in
 `posd` (position direct) through the control board's RPC, and the pose is streamed on
 `<prefix>/<arm>/command` at `rate` Hz, moving linearly in joint space from point to point as the
-rollouts assume. The control board refuses anything outside the joint limits and rate-limits to
+rollouts assume, never faster than half the joints' max velocity. The control board refuses anything outside the joint limits and rate-limits to
 the joints' max velocity; this module checks the limits before a single command goes out.
 
 After each point the arm is given time to settle and the features are read: from the
@@ -44,10 +44,12 @@ class Performer:
     joints: list[int]
     lower: np.ndarray               # [dof] joint limits of the part (deg)
     upper: np.ndarray
+    max_velocity: np.ndarray        # [dof] deg/s
     features: FeatureMap
     prefix: str = "teoSim"
     held: str = "marker"            # the object whose position X Y Z are
-    segment: float = 1.0            # s per point
+    segment: float = 1.0            # s per point at least
+    speed: float = 0.5              # fraction of the max joint velocity a segment may use
     rate: float = 50.0              # Hz of the command stream
     settle_tolerance: float = 0.2   # deg
     settle_timeout: float = 5.0     # s
@@ -65,6 +67,12 @@ class Performer:
         full = np.tile(start, (len(trajectory), 1))
         full[:, self.joints] = trajectory
         return full
+
+    def duration(self, a: np.ndarray, b: np.ndarray) -> float:
+        """Seconds for the move a → b: `segment`, or longer so that no joint exceeds `speed`·max
+        velocity. Every joint then moves in step, so the arm follows the straight line in joint
+        space that the rollouts assumed (a rate-limited joint lagging behind would bend it)."""
+        return max(self.segment, float(np.max(np.abs(b - a) / (self.speed * self.max_velocity))))
 
     def perform(self, start: np.ndarray, trajectory: np.ndarray, cancel: threading.Event) -> Performance:
         self.check(start, trajectory)
@@ -84,7 +92,7 @@ class Performer:
             measured, camera, reached = [], [], []
             previous = start
             for target in poses:
-                steps = max(1, int(round(self.segment * self.rate)))
+                steps = max(1, int(round(self.duration(previous, target) * self.rate)))
                 for s in range(1, steps + 1):
                     if cancel.is_set():
                         raise PerformanceError("cancelled")

@@ -1,0 +1,45 @@
+# PAINT by incrementally evolved trajectories (thesis 7.3.2, Algorithm 1), the main job:
+#   cgda run apps/paint_iet.yaml
+# Scripted demonstrations (feature % painted and the painted region's centroid, one square per
+# second, boustrophedon order, one wrong repetition) are written and learned (DMF → generalization);
+# IET with CMA-ES evolves TEO's right arm (joints 0, 1, 3) in kinematic rollouts spread over two
+# simulator processes; the winner is streamed through the controller manager to the dynamic
+# simulation; the report (summary.json, features.png, fitness.png, time_per_point.png) is written
+# under runs/ and its folder printed. Exit code 0: every square painted in the demonstrated order.
+name: paint_iet
+description: PAINT, 16-square wall, by IET on the simulated TEO
+prefix: teoSim
+zenoh:
+  listen: tcp/127.0.0.1:7447
+main: planner
+modules:
+  - id: sim
+    module: dart_sim
+    parameters: {scene: modules/cgda_planner/scenes/paint_wall_reach.yaml, no-camera: true}
+    ready: {keys: [teoSim/hw/rightArm/state], timeout: 30}
+    stop_timeout: 3
+  - id: worker
+    module: dart_sim
+    parameters: {scene: modules/cgda_planner/scenes/paint_wall_reach.yaml, worker: true}
+    ready: {queryables: [teoSim/rollout/worker], timeout: 30}
+    stop_timeout: 3
+  - id: control
+    module: controller_manager
+    needs: [sim]
+    parameters: {backend: sim, parts: [rightArm], no-cartesian: true}
+    ready: {keys: [teoSim/rightArm/state], queryables: [teoSim/rightArm/rpc], timeout: 30}
+    stop_timeout: 3
+  - id: planner
+    module: cgda_planner
+    needs: [sim, worker, control]
+    parameters:
+      scene: modules/cgda_planner/scenes/paint_wall_reach.yaml
+      library: runs/library
+      runs: runs
+      demos: paint
+      order: [0, 1, 2, 3, 7, 6, 5, 4, 8, 9, 10, 11, 15, 14, 13, 12]
+      execute: PAINT
+      set: [strategy=iet, optimizer=cmaes, arm=rightArm, "joints=[0,1,3]", seed=0, epsilon=5, segment=0.5]
+      exit: true
+    ready: {timeout: 30}
+    stop_timeout: 10

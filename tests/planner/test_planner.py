@@ -1,0 +1,88 @@
+"""The planner between real processes: simulator rollouts over Zenoh, RPC errors, checkpoint/resume."""
+from __future__ import annotations
+
+import json
+import signal
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from modules.cgda_planner.module import PROGRESS_KEY, RPC_KEY, PlannerProgress
+from shared.bus import RpcError
+from tests.planner.conftest import ORDER, SCENE, wait_for_file
+from tests.support import Bus, wait_until
+
+pytestmark = pytest.mark.timeout(90)
+
+
+def start_planner(bus: Bus, tmp_path: Path, *extra: str):
+    return bus.spawn("-m", "modules.cgda_planner", "--name", "planner", "--scene", SCENE,
+                     "--library", str(tmp_path / "library"), "--runs", str(tmp_path / "runs"), *extra,
+                     name="planner", ready_timeout=20)
+
+
+def test_bad_requests_get_clear_errors_and_the_planner_keeps_serving(bus, tmp_path, paint_demos):
+    start_planner(bus, tmp_path)
+    rpc = bus.node().client(RPC_KEY, timeout=10)
+    with pytest.raises(RpcError, match="action library .* is empty; learn an action first"):
+        rpc.call("execute", "PAINT")
+    bad = tmp_path / "bad.csv"
+    bad.write_text("t [s],painted [%]\n0,1\n0.04,oops\n")
+    with pytest.raises(RpcError, match=r"bad.csv:3: 'oops' is not a number"):
+        rpc.call("learn", "BAD", str(bad))
+    with pytest.raises(RpcError, match="no such file or folder"):
+        rpc.call("learn", "BAD", str(tmp_path / "missing"))
+    learned = rpc.call("learn", "PAINT", str(paint_demos))
+    assert learned["features"] == ["painted", "painted_Y", "painted_Z"]
+    assert learned["discarded"] == [str(paint_demos / "paint-06.csv")]   # the wrong repetition
+    assert rpc.call("actions") == ["PAINT"]
+    with pytest.raises(RpcError, match=r"no action 'WAVE' \(have \['PAINT'\]\)"):
+        rpc.call("execute", "WAVE")
+    with pytest.raises(RpcError, match=r"joints \[7\] are out of range for rightArm, which has joints 0..5"):
+        rpc.call("execute", "PAINT", "--joints", [0, 1, 7])
+    with pytest.raises(RpcError, match="--arm 'tail'"):
+        rpc.call("execute", "PAINT", "--arm", "tail")
+    with pytest.raises(RpcError, match="--optimizer"):
+        rpc.call("execute", "PAINT", "--optimizer", "annealing")
+    with pytest.raises(RpcError, match="unknown option '--speed'"):
+        rpc.call("execute", "PAINT", "--speed", 2)
+    ranking = rpc.call("recognize", str(paint_demos / "paint-01.csv"))
+    assert ranking[0]["action"] == "PAINT"
+    assert rpc.call("job") == {"state": "idle"}
+    assert not list((tmp_path / "runs").glob("PAINT-*"))          # nothing was started
+
+
+@pytest.mark.timeout(120)
+def test_a_killed_planner_resumes_from_its_checkpoint(bus, tmp_path, paint_demos):
+    bus.spawn("-m", "modules.dart_sim", "--name", "sim", "--scene", SCENE, "--worker", name="sim",
+              ready_timeout=30)
+    planner = start_planner(bus, tmp_path, "--learn", "PAINT", str(paint_demos))
+    node = bus.node()
+    progress = node.subscriber(PROGRESS_KEY, PlannerProgress, depth=256, latched=False)
+    reply = node.client(RPC_KEY, timeout=10).call("execute", "PAINT", "--strategy", "iet", "--epsilon", 5,
+                                                  "--perform", False, "--seed", 1)
+    run = Path(reply["run"])
+    checkpoint = run / "checkpoint.json"
+    assert wait_until(lambda: checkpoint.exists() and len(json.loads(checkpoint.read_text())["steps"]) >= 2, 60)
+    planner.send_signal(signal.SIGKILL)
+    planner.wait(timeout=5)
+    before = json.loads(checkpoint.read_text())["steps"]
+    seen = [m for m in iter(lambda: progress.recv(timeout=0.2), None)]
+    assert seen and seen[0].points == len(ORDER) and seen[0].action == "PAINT"
+    assert max(m.evaluations for m in seen) >= sum(s["evaluations"] for s in before)
+    assert not (run / "summary.json").exists()
+
+    resumed = start_planner(bus, tmp_path, "--resume", "--exit")
+    summary = wait_for_file(run / "summary.json", 60, resumed)
+    assert resumed.wait(timeout=15) == 0                           # --exit: the job's success is the exit code
+    assert summary["resumed_from_point"] == len(before)
+    after = json.loads(checkpoint.read_text())["steps"]
+    assert after[: len(before)] == before                         # the decided points were kept, not redone
+    assert [s["start"] for s in after] == list(range(len(ORDER)))
+    assert summary["success"] and summary["order_painted"]["simulated"] == ORDER
+    assert summary["evaluations"] == sum(s["evaluations"] for s in after)
+    assert summary["rollout_workers"] == ["teoSim/rollout/sim"]
+    for png in ("features.png", "fitness.png", "time_per_point.png"):
+        assert (run / png).stat().st_size > 1000
+    assert np.isfinite(summary["max_error"]) and "performed" not in summary
