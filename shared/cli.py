@@ -14,6 +14,7 @@ PROVIDERS = (
     "modules.console.cli",      # console, echo, hz, pub
     "shared.cgda.cli",          # select, learn, recognize
     "shared.robot.cli",         # robot urdf / robot fk
+    "modules.cgda_planner.cli", # plan execute / learn / actions / job / cancel
     "modules.camera_tracker.cli",  # track
 )
 

@@ -1,0 +1,125 @@
+"""`cgda plan …`: drive a running planner: execute with a progress bar, learn, actions, job, cancel.
+
+    cgda plan execute PAINT --strategy iet --optimizer cmaes --seed 2     # waits, shows progress
+    cgda plan learn CLEAN recordings/clean/                                # DMF + generalization
+    cgda plan job | cgda plan cancel | cgda plan actions
+
+Heavy imports stay inside the commands so that `cgda --help` stays fast. The exit code of
+`execute` is the job's: 0 success, 3 criterion not met, 1 failed or cancelled, 2 no planner.
+"""
+from __future__ import annotations
+
+import json
+from typing import Annotated, Any, Optional
+
+import typer
+
+Connect = Annotated[Optional[str], typer.Option(
+    "--connect", help="router endpoint(s) (env CGDA_CONNECT; default tcp/127.0.0.1:7447)", show_default=False)]
+Namespace = Annotated[Optional[str], typer.Option(
+    "--namespace", help="Zenoh namespace of the experiment (env CGDA_NAMESPACE)", show_default=False)]
+
+plan = typer.Typer(no_args_is_help=True, help="Drive the CGDA planner: execute, learn, job, cancel.")
+
+
+def _call(connect: str | None, namespace: str | None, *words: Any, timeout: float = 10.0) -> Any:
+    from modules.cgda_planner.module import RPC_KEY
+    from modules.console.connection import Outcome, client_node, client_settings, fail
+    from shared.bus import RpcError
+
+    with client_node("cgda-plan", client_settings(connect, namespace)) as node:
+        try:
+            return node.client(RPC_KEY, timeout=timeout).call(*words)
+        except RpcError as exc:
+            code = Outcome.NO_ANSWER if str(exc).startswith("no module answers") else Outcome.FAIL
+            raise fail(str(exc), code) from None
+
+
+@plan.command("execute")
+def execute(
+    action: Annotated[str, typer.Argument(help="an action in the planner's library")],
+    strategy: Annotated[str, typer.Option(help="full | individual | iet")] = "iet",
+    optimizer: Annotated[str, typer.Option(help="ga (the thesis's) | cmaes")] = "cmaes",
+    arm: Annotated[str, typer.Option(help="the part that acts")] = "rightArm",
+    joints: Annotated[str, typer.Option(help="joint indices evolved, comma-separated")] = "0,1,3",
+    seed: Annotated[int, typer.Option()] = 0,
+    epsilon: Annotated[float, typer.Option(help="ε stop of each point's evolution")] = 20.0,
+    perform: Annotated[bool, typer.Option(help="stream the winner to the (simulated) robot")] = True,
+    wait: Annotated[bool, typer.Option(help="follow the job's progress until it ends")] = True,
+    connect: Connect = None,
+    namespace: Namespace = None,
+) -> None:
+    """Evolve ACTION in simulation, perform it, and show the progress until the report is written."""
+    from modules.cgda_planner.module import PROGRESS_KEY, RPC_KEY, PlannerProgress
+    from modules.console.connection import Outcome, client_node, client_settings, fail
+    from shared.bus import RpcError
+
+    try:
+        joint_list = [int(j) for j in joints.split(",") if j.strip()]
+    except ValueError:
+        raise typer.BadParameter(f"joints must be integers separated by commas, got {joints!r}") from None
+    words = ["execute", action, "--strategy", strategy, "--optimizer", optimizer, "--arm", arm,
+             "--joints", joint_list, "--seed", seed, "--epsilon", epsilon, "--perform", perform]
+    with client_node("cgda-plan", client_settings(connect, namespace)) as node:
+        progress = node.subscriber(PROGRESS_KEY, PlannerProgress, depth=64, latched=False)
+        try:
+            started = node.client(RPC_KEY, timeout=10.0).call(*words)
+        except RpcError as exc:
+            code = Outcome.NO_ANSWER if str(exc).startswith("no module answers") else Outcome.FAIL
+            raise fail(str(exc), code) from None
+        typer.echo(f"job {started['job']}: run folder {started['run']}")
+        if not wait:
+            return
+        final = follow(progress, started["job"])
+    typer.echo(final.text)
+    raise typer.Exit(final.exit_code if final.exit_code is not None else 1)
+
+
+def follow(progress: Any, job: str) -> Any:
+    """Shows point i of N, generation, evaluations and best fitness as a bar until the job ends."""
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+    columns = (TextColumn("[bold]{task.description}"), BarColumn(), MofNCompleteColumn(), TextColumn("{task.fields[info]}"),
+               TimeElapsedColumn())
+    with Progress(*columns) as bar:
+        task = bar.add_task("points", total=None, info="")
+        while True:
+            msg = progress.recv(timeout=1.0)
+            if msg is None or msg.job != job:
+                continue
+            bar.update(task, total=msg.points or None, completed=msg.point, description=msg.state,
+                       info=f"gen {msg.generation}  evals {msg.evaluations}  best {msg.best_fitness:.4g}")
+            if msg.state in ("done", "failed", "cancelled"):
+                return msg
+
+
+@plan.command("learn")
+def learn(name: Annotated[str, typer.Argument(help="action name")],
+          files: Annotated[list[str], typer.Argument(help="demonstration files or folders (on the planner's host)")],
+          connect: Connect = None, namespace: Namespace = None) -> None:
+    """DMF and generalization of demonstrations into the planner's library."""
+    typer.echo(json.dumps(_call(connect, namespace, "learn", name, *files, timeout=60.0), indent=1))
+
+
+@plan.command("actions")
+def actions(connect: Connect = None, namespace: Namespace = None) -> None:
+    """The actions in the planner's library."""
+    for name in _call(connect, namespace, "actions"):
+        typer.echo(name)
+
+
+@plan.command("job")
+def job(connect: Connect = None, namespace: Namespace = None) -> None:
+    """The current (or last) job and its progress, as JSON."""
+    typer.echo(json.dumps(_call(connect, namespace, "job"), indent=1))
+
+
+@plan.command("cancel")
+def cancel(connect: Connect = None, namespace: Namespace = None) -> None:
+    """Stop the running job; its checkpoint stays, so the same `execute` resumes it."""
+    typer.echo(_call(connect, namespace, "cancel"))
+
+
+def register(app: typer.Typer) -> None:
+    """Adds `plan` (execute, learn, actions, job, cancel) to the `cgda` app."""
+    app.add_typer(plan, name="plan")
