@@ -27,12 +27,10 @@ from pathlib import Path
 from typing import Annotated, Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
-from ruamel.yaml import YAML
-from ruamel.yaml.error import YAMLError
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
-from modules.dart_sim.scene import _line_of
 from shared.bus import validate_chunk
+from shared.yamlfile import YamlFileError, read_yaml, validate
 
 BLOB_FEATURES = (("u", "px"), ("v", "px"), ("area", "px"), ("hue", "hsv"), ("saturation", "hsv"),
                  ("value", "hsv"), ("angle", "deg"), ("bx", "px"), ("by", "px"), ("bw", "px"), ("bh", "px"))
@@ -42,8 +40,8 @@ Triple = tuple[int, int, int]
 Name = Annotated[str, Field(min_length=1)]
 
 
-class ConfigError(ValueError):
-    """A tracker config that cannot be used; the message names the file, line and field."""
+class ConfigError(YamlFileError):
+    """A tracker config that cannot be used; each line of the message names the file, line and field."""
 
 
 class _Spec(BaseModel):
@@ -223,19 +221,7 @@ class TrackerConfig(_Spec):
 
 
 def load_config(path: str | Path) -> TrackerConfig:
-    """Reads a tracker config; errors name the file, line and field."""
+    """Reads a tracker config; every problem is reported with its file, line and field."""
     path = Path(path)
-    try:
-        doc = YAML(typ="rt").load(path.read_text())
-    except OSError as e:
-        raise ConfigError(f"{path}: cannot read tracker config: {e.strerror}") from None
-    except YAMLError as e:
-        raise ConfigError(f"{path}: not valid YAML: {e}") from None
-    try:
-        return TrackerConfig.model_validate(doc if doc is not None else {})
-    except ValidationError as e:
-        first = e.errors()[0]
-        where = ".".join(str(k) for k in first["loc"]) or "(top level)"
-        line = _line_of(doc, first["loc"])
-        msg = first["msg"].removeprefix("Value error, ")
-        raise ConfigError(f"{path}:{line if line else '?'}: {where}: {msg}") from None
+    doc = read_yaml(path, ConfigError)
+    return validate(TrackerConfig, doc if doc is not None else {}, path, ConfigError)

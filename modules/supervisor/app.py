@@ -6,22 +6,22 @@ problem is reported at once, each naming the file, the line and the field
 """
 from __future__ import annotations
 
+import functools
 import graphlib
 import re
 import shutil
 import sys
+from collections.abc import Callable
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
-from pydantic import (AfterValidator, BaseModel, ConfigDict, Field, NonNegativeInt, PositiveFloat,
-                      ValidationError, model_validator)
-from ruamel.yaml import YAML
-from ruamel.yaml.comments import CommentedMap, CommentedSeq
-from ruamel.yaml.error import MarkedYAMLError
+from pydantic import AfterValidator, BaseModel, ConfigDict, Field, NonNegativeInt, PositiveFloat, model_validator
+from pydantic_core import ErrorDetails
 
 import modules
 from shared.bus import validate_chunk, validate_key
 from shared.bus.settings import DEFAULT_ROUTER
+from shared.yamlfile import YamlFileError, describe, problem, read_yaml, validate
 
 SUPERVISOR_NAME = "supervisor"
 """The supervisor's own module name: presence `@alive/supervisor`, RPC `supervisor/rpc`."""
@@ -33,6 +33,8 @@ _ENDPOINT = re.compile(r"^[a-z][a-z0-9-]*/\S+:(\d+)$")
 _ENV_NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 _RUST_WHERE = re.compile(r" at \S+\.rs:\d+\.?")   # zenoh's source location in its messages
 _PACKAGE = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*(\.[A-Za-z_][A-Za-z0-9_]*)*$")
+ID = "id"
+"""Modules are named by their id in field paths: `modules.sim.restart`, not `modules[2].restart`."""
 
 
 def _chunk(what: str) -> AfterValidator:
@@ -171,12 +173,12 @@ def parameter_args(parameters: dict[str, Any] | list[str]) -> list[str]:
     return args
 
 
-class AppError(ValueError):
+class AppError(YamlFileError):
     """An app file that cannot run; `problems` are `file:line: field: message` lines."""
 
-    def __init__(self, problems: list[str]) -> None:
-        super().__init__("\n".join(problems))
-        self.problems = problems
+
+Where = Callable[[tuple[Any, ...], str], str]
+"""`where(loc, message)`: a problem line for the field at `loc` of the app file."""
 
 
 def schema() -> dict[str, Any]:
@@ -186,22 +188,11 @@ def schema() -> dict[str, Any]:
 
 def load_app(path: Path) -> App:
     """Reads and checks an app file; raises AppError listing every problem with its line."""
-    try:
-        text = path.read_text()
-    except OSError as exc:
-        raise AppError([f"{path}: cannot read the app file: {exc.strerror}"]) from None
-    try:
-        tree = YAML(typ="rt").load(text)
-    except MarkedYAMLError as exc:
-        line = exc.problem_mark.line + 1 if exc.problem_mark else 1
-        raise AppError([f"{path}:{line}: invalid YAML: {exc.problem or exc.context}"]) from None
-    if not isinstance(tree, CommentedMap):
+    tree = read_yaml(path, AppError)
+    if not isinstance(tree, dict):
         raise AppError([f"{path}:1: an app file is a mapping (name, modules, ...), not {type(tree).__name__}"])
-    where = _Locator(path, tree)
-    try:
-        app = App.model_validate(_plain(tree))
-    except ValidationError as exc:
-        raise AppError([where(err["loc"], _message(err)) for err in exc.errors()]) from None
+    app = validate(App, tree, path, AppError, item_key=ID, message=_message)
+    where: Where = functools.partial(problem, path, tree, item_key=ID)
     problems = _check_graph(app, where) + _check_programs(app, where)
     if app.zenoh.config is not None:
         config = app.zenoh.config if app.zenoh.config.is_absolute() else path.parent / app.zenoh.config
@@ -213,7 +204,7 @@ def load_app(path: Path) -> App:
     return app
 
 
-def _check_graph(app: App, where: "_Locator") -> list[str]:
+def _check_graph(app: App, where: Where) -> list[str]:
     problems, seen = [], set()
     ids = {m.id for m in app.modules}
     for i, m in enumerate(app.modules):
@@ -236,7 +227,7 @@ def _check_graph(app: App, where: "_Locator") -> list[str]:
     return problems
 
 
-def _check_programs(app: App, where: "_Locator") -> list[str]:
+def _check_programs(app: App, where: Where) -> list[str]:
     problems = []
     root = Path(modules.__file__).parent
     for i, m in enumerate(app.modules):
@@ -253,50 +244,5 @@ def _check_programs(app: App, where: "_Locator") -> list[str]:
     return problems
 
 
-class _Locator:
-    """Turns a field path into `file:line: modules.sim.restart: message` using the YAML tree."""
-
-    def __init__(self, path: Path, tree: CommentedMap) -> None:
-        self.path, self.tree = path, tree
-
-    def __call__(self, loc: tuple[Any, ...], message: str) -> str:
-        node: Any = self.tree
-        line, field = self.tree.lc.line, ""
-        for part in loc:
-            if isinstance(part, str) and ("[" in part or not isinstance(node, (dict, list))):
-                continue                   # a pydantic union tag such as 'list[str]', not a field
-            if isinstance(node, CommentedSeq) and isinstance(part, int) and part < len(node):
-                line, node = node.lc.item(part)[0], node[part]
-                ident = node.get("id") if isinstance(node, dict) else None
-                field += f".{ident}" if isinstance(ident, str) else f"[{part}]"   # modules.sim, needs[1]
-                continue
-            field += f".{part}" if field else str(part)
-            if isinstance(node, CommentedMap) and part in node:
-                line, node = node.lc.key(part)[0], node[part]
-            else:                          # a missing field: the line of the mapping that lacks it
-                node = None
-        return f"{self.path}:{line + 1}: {field or '(top level)'}: {message}"
-
-
-def _message(err: Any) -> str:
-    if err["type"] == "extra_forbidden":
-        return "unknown field"
-    if err["type"] == "value_error":     # ours: the message already names the value
-        return _RUST_WHERE.sub("", err["msg"].removeprefix("Value error, "))
-    if err["type"] == "missing" or isinstance(err.get("input"), (dict, list)):
-        return err["msg"]
-    return f"{err['msg']} (got {err.get('input')!r})"
-
-
-def _plain(node: Any) -> Any:
-    """ruamel's round-trip types as plain Python, so strict validation sees ordinary values."""
-    if isinstance(node, dict):
-        return {_plain(k): _plain(v) for k, v in node.items()}
-    if isinstance(node, list):
-        return [_plain(v) for v in node]
-    if isinstance(node, bool) or node is None:
-        return node
-    for kind in (int, float, str):
-        if isinstance(node, kind):
-            return kind(node)
-    return node
+def _message(err: ErrorDetails) -> str:
+    return _RUST_WHERE.sub("", describe(err))

@@ -12,9 +12,9 @@ from pathlib import Path
 from typing import Annotated, Any, Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
-from ruamel.yaml import YAML
-from ruamel.yaml.error import YAMLError
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+
+from shared.yamlfile import YamlFileError, read_yaml, validate
 
 from .model import Body, DHLink, Drive, Friction, Inertial, Joint, Part, Robot, Shape
 
@@ -28,8 +28,8 @@ Row4 = tuple[Real, Real, Real, Real]
 Matrix4 = tuple[Row4, Row4, Row4, Row4]
 
 
-class RobotFileError(ValueError):
-    """A robot.yaml that cannot be used; the message names file, line and field."""
+class RobotFileError(YamlFileError):
+    """A robot.yaml that cannot be used; each line of the message names file, line and field."""
 
 
 def robots_dir() -> Path:
@@ -233,32 +233,6 @@ def _apply_defaults(raw: Any) -> None:
                         joint[key].setdefault(k, copy.deepcopy(v))
 
 
-def _line(raw: Any, loc: tuple[Any, ...]) -> int | None:
-    """1-based line of the deepest node along `loc` that ruamel knows a position for."""
-    line, node = None, raw
-    for key in loc:
-        lc = getattr(node, "lc", None)
-        try:
-            if isinstance(node, dict) and key in node:
-                line = lc.key(key)[0] + 1 if lc else line
-                node = node[key]
-            elif isinstance(node, list) and isinstance(key, int) and key < len(node):
-                line = lc.item(key)[0] + 1 if lc else line
-                node = node[key]
-            else:
-                break
-        except (KeyError, TypeError, AttributeError):
-            break
-    return line
-
-
-def _field(loc: tuple[Any, ...]) -> str:
-    out = ""
-    for key in loc:
-        out += f"[{key}]" if isinstance(key, int) else (f".{key}" if out else str(key))
-    return out or "(top level)"
-
-
 def _resolve(name_or_path: str | Path) -> Path:
     p = Path(name_or_path)
     if p.suffix in (".yaml", ".yml") or p.is_file():
@@ -314,20 +288,7 @@ def load_robot(name_or_path: str | Path) -> Robot:
     field, for a file that is not valid YAML or not a valid robot description.
     """
     path = _resolve(name_or_path)
-    try:
-        raw = YAML(typ="rt").load(path)
-    except YAMLError as e:
-        raise RobotFileError(f"{path}: not valid YAML: {e}") from None
-    except (OSError, UnicodeDecodeError) as e:
-        raise RobotFileError(f"{path}: cannot read: {e}") from None
+    raw = read_yaml(path, RobotFileError)
     _apply_defaults(raw)
-    try:
-        spec = RobotSpec.model_validate(raw)
-    except ValidationError as e:
-        lines = []
-        for err in e.errors(include_url=False):
-            line = _line(raw, err["loc"])
-            where = f"{path}:{line}" if line else str(path)
-            lines.append(f"{where}: {_field(err['loc'])}: {err['msg']}")
-        raise RobotFileError("invalid robot description\n  " + "\n  ".join(lines)) from None
+    spec = validate(RobotSpec, raw, path, RobotFileError)
     return _build(spec, path.resolve())

@@ -76,7 +76,7 @@ def _line_of(path: Path, needle: str) -> int:
     ("limits: [-23.9, 76.5]", "limits: [-23.9, .nan]", "parts.leftArm.joints[1].limits[1]", "finite"),
     ("can_id: 24,", "can_id: \"24\",", "parts.leftArm.joints[3].drive.can_id", "integer"),
     ("can_id: 24,", "can_id: 240,", "parts.leftArm.joints[3].drive.can_id", "less than or equal to 127"),
-    ("alpha: 90.0, mass: 0.0}", "alpha: 90.0, mas: 0.0}", "parts.leftArm.joints[3].dh.mas", "Extra inputs"),
+    ("alpha: 90.0, mass: 0.0}", "alpha: 90.0, mas: 0.0}", "parts.leftArm.joints[3].dh.mas", "unknown field"),
     ("      - [0.0, 0.0, 1.0, 0.3469]", "      - [0.0, 0.0, 2.0, 0.3469]", "parts.leftArm.base", "not a rotation"),
     ("      - [0.0, 0.0, 1.0, 0.3469]", "      - [0.0, 0.0, 0.3469]", "parts.leftArm.base[1][3]", "Field required"),
     ("    parent: Trunk\n    link_radius: 0.045\n    base:                            # H0\n",
@@ -101,7 +101,7 @@ def test_malformed_and_truncated_yaml(tmp_path: Path) -> None:
     text = (robots_dir() / "teo" / "robot.yaml").read_text()
     bad = tmp_path / "robot.yaml"
     bad.write_text(text.replace("limits: [-23.9, 76.5]", "limits: [-23.9, 76.5"))
-    with pytest.raises(RobotFileError, match="not valid YAML"):
+    with pytest.raises(RobotFileError, match=r"robot\.yaml:\d+: not valid YAML"):
         load_robot(bad)
     bad.write_text(text[: text.index("    link_radius", text.index("  rightArm:"))])   # cut inside the right arm
     with pytest.raises(RobotFileError, match=r"parts\.rightArm\.(base|tool|joints)"):

@@ -62,7 +62,7 @@ BAD = [
      ":5: modules.a.parameters.connect: --connect is not a parameter"),
     ("program not found", "name: x\nmodules:\n  - id: a\n    command: [no-such-program-here]\n",
      ":4: modules.a.command: program 'no-such-program-here' not found"),
-    ("YAML syntax", "name: x\nmodules: [\n  - id: a\n", ":3: invalid YAML"),
+    ("YAML syntax", "name: x\nmodules: [\n  - id: a\n", ":3: not valid YAML"),
     ("not a mapping", "- a\n- b\n", ":1: an app file is a mapping"),
 ]
 

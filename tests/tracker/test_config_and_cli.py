@@ -27,11 +27,11 @@ objects:
 
 
 @pytest.mark.parametrize("text,expected", [
-    (CONFIG.replace("lo: [20", "lo: [40"), r":6: objects\.0\.colour\.hsv\.0: .*H range \[40, 35\]"),
-    (CONFIG.replace("hi: [35, 255, 255]", "hi: [35, 300, 255]"), r":6: objects\.0\.colour\.hsv\.0: .*S range"),
+    (CONFIG.replace("lo: [20", "lo: [40"), r":6: objects\[0\]\.colour\.hsv\[0\]: .*H range \[40, 35\]"),
+    (CONFIG.replace("hi: [35, 255, 255]", "hi: [35, 300, 255]"), r":6: objects\[0\]\.colour\.hsv\[0\]: .*S range"),
     (CONFIG.replace("[u, v, area]", "[u, x]"), r"unknown feature\(s\) \['x'\]"),
     (CONFIG.replace("hsv:\n        - {lo: [20, 150, 150], hi: [35, 255, 255]}", "algorithm: pinkMinusRed"),
-     r":5: objects\.0\.colour\.algorithm"),
+     r":5: objects\[0\]\.colour\.algorithm"),
     (CONFIG + "derived:\n  - {name: d, features: [{name: q, op: distance, a: marker, b: ghost}]}\n",
      r"'marker' is not an object \(blobs: 1\) with x y z"),
     ("objects: [{name: 'a/b', colour: {algorithm: redMinusGreen}}]", r"invalid object name 'a/b'"),
@@ -102,4 +102,4 @@ def test_cgda_track_a_missing_video_or_bad_config_is_a_clear_error(tmp_path: Pat
     assert r.returncode == 2 and f"error: {tmp_path / 'nope.mp4'}: no such video file or image folder" in r.stderr
     (tmp_path / "bad.yaml").write_text("objects: [{name: m}]\n")
     r = _cgda("track", str(tmp_path), "--config", str(tmp_path / "bad.yaml"))
-    assert r.returncode == 2 and "bad.yaml:1: objects.0.colour: Field required" in r.stderr
+    assert r.returncode == 2 and "bad.yaml:1: objects[0].colour: Field required" in r.stderr
