@@ -1,7 +1,9 @@
 """Real-time factor of the dynamic simulation with both arms servoing, against a bare DART
-World.step() loop of the same skeleton; and the camera frame rate, in the same run."""
+World.step() loop of the same skeleton; and the camera frame rate with the right arm in view,
+with the static layer cached against casting every primitive each frame, in the same run."""
 from __future__ import annotations
 
+import dataclasses
 import time
 
 import numpy as np
@@ -9,7 +11,15 @@ import numpy as np
 from modules.dart_sim.camera import DepthCamera
 from modules.dart_sim.scene import load_scene
 from modules.dart_sim.world import SimWorld
-from shared.robot import load_robot
+from shared.robot import ik, load_robot
+
+
+def frames_per_second(camera: DepthCamera, prims: list, n: int = 30) -> float:
+    camera.render(prims)                                   # the first frame casts the static layer
+    t = time.perf_counter()
+    for _ in range(n):
+        camera.render(prims)
+    return n / (time.perf_counter() - t)
 
 
 def main() -> None:
@@ -28,16 +38,26 @@ def main() -> None:
         bare.step()
     base = time.perf_counter() - t
     sim_s = steps * world.world.getTimeStep()
-    print(f"our world: {sim_s / ours:6.2f}× real time; bare World.step: {sim_s / base:6.2f}× "
-          f"(our overhead ×{ours / base:.2f})")
+    print(f"dynamics, both arms servoing: our world {sim_s / ours:6.2f}× real time; bare World.step "
+          f"{sim_s / base:6.2f}× (our overhead ×{ours / base:.2f})")
+
+    arm = robot.part("rightArm")
+    reach = np.eye(4)
+    reach[:3, 3] = (0.55, -0.15, 0.6)                      # in front of the head camera
+    q = ik(arm, reach, orientation_weight=0.0).q_deg
+    world.skel.setPositions(world.part("rightArm").dofs, np.radians(q))
     cam = DepthCamera(scene.camera, world.camera_mount())
     prims = world.primitives()
-    n = 30
+    cached = frames_per_second(cam, prims)
+    full = frames_per_second(DepthCamera(scene.camera, world.camera_mount()),
+                             [dataclasses.replace(p, static=False) for p in prims])
     t = time.perf_counter()
-    for _ in range(n):
-        cam.render(prims)
-    fps = n / (time.perf_counter() - t)
-    print(f"camera: {fps:.1f} frames/s for {len(prims)} primitives (target ≥ 25, ratio ×{fps / 25:.2f})")
+    for _ in range(30):
+        world.primitives()
+    pose_ms = (time.perf_counter() - t) / 30 * 1e3
+    print(f"camera, {len(prims)} primitives, right arm in view: {cached:.0f} frames/s with the static "
+          f"layer cached, {full:.0f} frames/s casting all (×{cached / full:.1f}); target 25 (×{cached / 25:.1f}); "
+          f"collecting the primitives {pose_ms:.2f} ms/frame")
 
 
 if __name__ == "__main__":

@@ -8,6 +8,7 @@ The world advances in real time by whole 1 ms steps; a refused setpoint is count
 from __future__ import annotations
 
 import argparse
+import sys
 import threading
 import time
 from typing import Any
@@ -55,6 +56,7 @@ class DartSim(Module):
         parser.add_argument("--no-camera", action="store_true", help="do not render the Xtion")
 
     def configure(self, args: argparse.Namespace) -> None:
+        sys.setswitchinterval(0.0005)       # the camera thread waits less for the GIL behind DART steps
         scene = load_scene(args.scene)
         self.world = SimWorld(load_robot(scene.robot), scene)
         self.lock = threading.RLock()
@@ -124,8 +126,10 @@ class DartSim(Module):
             self.depth_pub.put(msg.Image(width=w, height=h, encoding="mono16", data=depth, stamp=stamp,
                                          frame="xtion"))
             self.frames += 1
-            next_t = max(next_t + period, time.monotonic())
-            self._camera_stop.wait(next_t - time.monotonic())
+            next_t += period
+            if next_t < time.monotonic() - period:     # over a frame behind: drop the debt, no burst
+                next_t = time.monotonic()
+            self._camera_stop.wait(max(next_t - time.monotonic(), 0.0))
 
     # -- RPC -----------------------------------------------------------------------------------
     def _vocabulary(self) -> Vocabulary:

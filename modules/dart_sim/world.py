@@ -4,6 +4,9 @@ joint what a motor drive offers (position servo, velocity, torque) with friction
 Joint friction is DART's own: Coulomb friction as a joint constraint and viscous friction as joint
 damping. A position setpoint is a velocity servo (DART's SERVO actuator, bounded by the drive's
 peak torque) commanding v = clip(gain·error, ±max velocity), as a drive's profile position mode.
+DART integrates every 1 ms with the actuator commands held; the Python position loop and the
+paint check run every `CONTROL_STEPS` steps (200 Hz, like a drive's position loop over its fast
+inner loop), which keeps a real-time world cheap enough to leave the CPU to the camera.
 Scene objects are DART SimpleFrames; attaching one re-parents it to a hand's tool body.
 """
 from __future__ import annotations
@@ -20,6 +23,7 @@ from .rollout import Snapshot
 from .scene import ObjectSpec, PaintWall, SceneSpec
 
 MODES = ("pos", "vel", "torq")
+CONTROL_STEPS = 5          # DART steps per position-servo update and paint check (5 ms at dt = 1 ms)
 _SHAPES = {"BoxShape": "box", "SphereShape": "sphere", "CylinderShape": "cylinder"}
 
 
@@ -82,6 +86,7 @@ class SimWorld:
         self.grips = {spec.name: spec.grip for spec in scene.objects}
         for spec in scene.objects:
             self.objects[spec.name] = self._make_object(spec)
+        self._shapes = self._visuals()
         self.reset()
 
     # -- construction ----------------------------------------------------------------------------
@@ -157,6 +162,7 @@ class SimWorld:
             d.modes = ["pos"] * d.part.dof
             for dof, joint in zip(d.dofs, d.joints):
                 self._set_drive(dof, joint, "pos", 0.0)
+        self._actuate()
         for name in list(self.held):
             self.detach(name)
         for spec in self.scene.objects:
@@ -229,6 +235,7 @@ class SimWorld:
         for k, i in enumerate(idx):
             d.modes[i] = mode
             self._set_drive(d.dofs[i], d.joints[i], mode, target[k])
+        self._actuate()
 
     def _set_drive(self, dof: int, joint: dart.dynamics.Joint, mode: str, target: float) -> None:
         self._servo[dof] = mode == "pos"
@@ -236,14 +243,20 @@ class SimWorld:
         joint.setActuatorType(dart.dynamics.ActuatorType.FORCE if mode == "torq"
                               else dart.dynamics.ActuatorType.SERVO)
 
+    def _actuate(self) -> None:
+        """Actuator commands: the servo law's velocity for `pos` joints, the setpoint for the rest."""
+        servo = self.servo_gain * (self._target - self.skel.getPositions())
+        self.skel.setCommands(np.where(self._servo, np.clip(servo, -self._vmax, self._vmax), self._target))
+
     def step(self, n: int = 1) -> None:
-        """Advances n time steps, painting after each."""
+        """Advances n time steps; the servo and the paint check run on the world's frame count, so
+        the outcome does not depend on how the steps are split into calls."""
         for _ in range(n):
-            servo = self.servo_gain * (self._target - self.skel.getPositions())
-            self.skel.setCommands(np.where(self._servo, np.clip(servo, -self._vmax, self._vmax),
-                                           self._target))
-            self.world.step()
-            if self.wall:
+            phase = self.world.getSimFrames() % CONTROL_STEPS
+            if phase == 0:
+                self._actuate()
+            self.world.step(False)                     # keep the commands: DART resets them otherwise
+            if phase == CONTROL_STEPS - 1 and self.wall:
                 self._paint()
 
     def _paint(self) -> None:
@@ -287,21 +300,29 @@ class SimWorld:
         del self.held[name]
 
     # -- rendering ---------------------------------------------------------------------------------
-    def primitives(self) -> list[Primitive]:
-        """Every visual primitive shape of robot and scene, posed in the root frame, for the camera."""
-        frames: list = [sn for b in self.skel.getBodyNodes() for sn in b.getShapeNodes()
-                        if sn.hasVisualAspect()]
-        frames += self._squares + list(self.objects.values())
+    def _visuals(self) -> list[tuple[dart.dynamics.Frame, str, np.ndarray, bool]]:
+        """(frame, kind, size, static) of every renderable shape: links no joint moves and the wall
+        squares are static; objects are not (they can be moved or held)."""
+        frames = [(sn, b.getNumDependentGenCoords() == 0) for b in self.skel.getBodyNodes()
+                  for sn in b.getShapeNodes() if sn.hasVisualAspect()]
+        frames += [(f, True) for f in self._squares] + [(f, False) for f in self.objects.values()]
         out = []
-        for f in frames:
+        for f, static in frames:
             shape = f.getShape()
             kind = _SHAPES.get(shape.getType())
-            if kind is None:
-                continue
-            size = {"box": lambda: shape.getSize(), "sphere": lambda: np.array([shape.getRadius()]),
-                    "cylinder": lambda: np.array([shape.getRadius(), shape.getHeight()])}[kind]()
+            if kind is not None:
+                size = {"box": lambda: shape.getSize(), "sphere": lambda: np.array([shape.getRadius()]),
+                        "cylinder": lambda: np.array([shape.getRadius(), shape.getHeight()])}[kind]()
+                out.append((f, kind, np.array(size), static))
+        return out
+
+    def primitives(self) -> list[Primitive]:
+        """Every visual primitive shape of robot and scene, posed in the root frame, for the camera."""
+        out = []
+        for f, kind, size, static in self._shapes:
             rgb = np.rint(np.asarray(f.getVisualAspect().getRGB()) * 255).astype(int)
-            out.append(Primitive(kind, np.array(size), f.getWorldTransform().matrix(), tuple(rgb)))
+            out.append(Primitive(kind, size, f.getWorldTransform().matrix(),
+                                 (int(rgb[0]), int(rgb[1]), int(rgb[2])), static))
         return out
 
     def camera_mount(self) -> np.ndarray | None:

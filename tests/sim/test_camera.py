@@ -1,4 +1,6 @@
 """The ray-cast RGB-D camera against OpenCV colour segmentation (no DART needed here)."""
+import dataclasses
+
 import cv2
 import numpy as np
 
@@ -59,3 +61,34 @@ def test_cylinder_silhouette_matches_its_size() -> None:
     assert abs(w - 2 * 525 * 0.05 / np.sqrt(1.0 - 0.05**2)) <= 2   # tangent rays
     assert abs(h - 0.2 / 0.95 * 525) <= 3
     assert abs(int(depth[240, 320]) - 950) <= 1
+
+
+def test_cached_static_layer_renders_what_a_full_cast_does() -> None:
+    cam = DepthCamera(CameraSpec(position=(0.0, 0.0, 0.5)))
+    grey, blue, yellow = (200, 200, 200), (0, 0, 255), (255, 220, 0)
+    wall = [Primitive("box", np.array([0.01, 0.19, 0.19]), _at(1.2, y, z), grey, static=True)
+            for y in (-0.1, 0.1) for z in (0.4, 0.6)]
+    ball = Primitive("sphere", np.array([0.05]), _at(1.0, 0.1, 0.6), yellow)
+
+    def full_cast(prims):
+        return DepthCamera(cam.spec).render([dataclasses.replace(p, static=False) for p in prims])
+
+    for prims in ([*wall, ball],
+                  [dataclasses.replace(wall[0], colour=blue), *wall[1:], ball],                 # painted
+                  [*wall[:3], dataclasses.replace(wall[3], pose=_at(1.2, 0.1, 0.3)), ball]):    # moved
+        rgb, depth = cam.render(prims)
+        want_rgb, want_depth = full_cast(prims)
+        np.testing.assert_array_equal(rgb, want_rgb)
+        np.testing.assert_array_equal(depth, want_depth)
+    assert (cam.render([dataclasses.replace(wall[0], colour=blue), *wall[1:]])[0] == blue).all(axis=-1).any()
+
+
+def test_a_box_through_the_camera_plane_shows_its_part_beyond_the_near_plane() -> None:
+    cam = DepthCamera(CameraSpec(position=(0.0, 0.0, 0.5)))
+    red = (220, 0, 0)
+    rod = Primitive("box", np.array([2.0, 0.05, 0.05]), _at(0.5, -0.3, 0.5), red)   # x from −0.5 to 1.5 m
+    rgb, depth = cam.render([rod])
+    u, v, _ = cam.project(np.array([1.0, -0.3 + 0.025, 0.5]))                      # a point on its side face
+    assert tuple(rgb[round(v), round(u)]) == red
+    hit = depth[(rgb == red).all(axis=-1)]
+    assert hit.size > 1000 and hit.min() >= 400                                     # nothing nearer than 0.4 m

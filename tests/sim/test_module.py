@@ -1,5 +1,9 @@
 """The simulator as a process on a real Zenoh bus: hardware keys, sim RPC, camera, rollouts."""
+import subprocess
+import sys
 import time
+from contextlib import contextmanager
+from typing import Iterator
 
 import numpy as np
 import pytest
@@ -9,6 +13,17 @@ from modules.dart_sim.rollout import RolloutReply, RolloutRequest, spread_rollou
 from shared.bus import RpcError
 from shared.bus import messages as msg
 from tests.support import Bus, wait_until
+
+
+@contextmanager
+def busy_process() -> Iterator[None]:
+    """A process spinning one core for the duration, ended by its pid."""
+    hog = subprocess.Popen([sys.executable, "-c", "while True: pass"])
+    try:
+        yield
+    finally:
+        hog.kill()
+        hog.wait()
 
 
 @pytest.mark.timeout(90)
@@ -54,12 +69,21 @@ def test_simulator_process_end_to_end(bus: Bus) -> None:
     assert sim.call("scene")["squares"] == 16
     assert wait_until(lambda: scene.latest() is not None and scene.latest().squares == 16, 5)
 
-    # the camera renders and publishes at ≥ 25 Hz (frames counted by the module)
+    # the camera publishes at ≥ 25 Hz while the arm moves and another process keeps a core busy
     assert wait_until(lambda: rgb.latest() is not None and depth.latest() is not None, 10)
-    n0, t0 = status.call("status")["frames"], time.monotonic()
-    time.sleep(2.0)
-    rate = (status.call("status")["frames"] - n0) / (time.monotonic() - t0)
-    assert rate >= 25, f"camera at {rate:.1f} Hz"
+    setpoint.put(msg.JointCommand(mode="pos", values=np.array([-60.0, -20.0, 0, 60.0, 0, 0])))
+    with busy_process():
+        while rgb.next(timeout=0) is not None:       # drain what queued before the window
+            pass
+        n0, t0 = status.call("status")["frames"], time.monotonic()
+        received = 0
+        while time.monotonic() - t0 < 2.0:
+            received += rgb.next(timeout=0.1) is not None
+        elapsed = time.monotonic() - t0
+        published = (status.call("status")["frames"] - n0) / elapsed
+    assert published >= 25, f"camera published at {published:.1f} Hz"
+    assert received / elapsed >= 20, f"received {received / elapsed:.1f} frames/s"   # and they arrive
+    assert wait_until(lambda: np.abs(state.latest().position - [-60, -20, 0, 60, 0, 0]).max() < 0.5, 5)
     frame, d = rgb.latest(), depth.latest()
     assert frame.data.shape == (480, 640, 3) and d.encoding == "mono16" and d.data.dtype == np.uint16
 
