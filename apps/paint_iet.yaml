@@ -39,7 +39,8 @@ modules:
       demos: paint
       order: [0, 1, 2, 3, 7, 6, 5, 4, 8, 9, 10, 11, 15, 14, 13, 12]
       execute: PAINT
-      set: [strategy=iet, optimizer=cmaes, arm=rightArm, "joints=[0,1,3]", seed=0, epsilon=5, segment=0.5]
+      set: [strategy=iet, optimizer=cmaes, arm=rightArm, "joints=[0,1,3]", seed=0, epsilon=8, segment=0.5,
+            "options={\"restarts\": 6, \"max_evaluations\": 5000}"]
       exit: true
     ready: {timeout: 30}
     stop_timeout: 10

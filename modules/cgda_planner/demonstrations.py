@@ -54,9 +54,10 @@ def paint(folder: Path, wall: WallSpec, order: Sequence[int], repetitions: int =
           noise: float = 0.2) -> list[Path]:
     """`repetitions` PAINT demonstrations painting `order`, one square per second, plus a wrong one.
 
-    Square k turns painted just after the k-th second starts (jitter of a few % of a second), so
-    the interval means of the generalization are close to whole numbers of squares. The wrong
-    repetition paints the squares in reverse order and stops halfway.
+    The recording starts as the first square turns painted, and square k turns painted just after
+    the k-th second starts (jitter of about 1 % of a second), so the interval means of the
+    generalization are close to whole numbers of squares. The wrong repetition paints the
+    squares in reverse order and stops halfway.
     """
     features = FeatureMap(("painted", "painted_Y", "painted_Z"), wall)
     rng = np.random.default_rng(seed)
@@ -65,7 +66,8 @@ def paint(folder: Path, wall: WallSpec, order: Sequence[int], repetitions: int =
     for k in range(repetitions + 1):
         duration = n * rng.uniform(0.95, 1.05)
         t = np.arange(0.0, duration, 1.0 / RATE_HZ)
-        when = (np.arange(n) + rng.uniform(0.01, 0.04, n)) * duration / n
+        when = (np.arange(n) + rng.uniform(0.005, 0.015, n)) * duration / n
+        when[0] = 0.0
         sequence = list(order) if k < repetitions else list(order[::-1][: n // 2])
         done = np.searchsorted(when[: len(sequence)], t, side="right")
         values = np.array([features.row(np.zeros(3), 100.0 * d / features.squares, sequence[:d]) for d in done])

@@ -4,8 +4,9 @@ dynamic simulation, and the features measured while the arm moves.
 The scene is reset first (arm at its zero pose, a clean wall), every joint of the arm is put in
 `posd` (position direct) through the control board's RPC, and the pose is streamed on
 `<prefix>/<arm>/command` at `rate` Hz, moving linearly in joint space from point to point as the
-rollouts assume, never faster than half the joints' max velocity. The control board refuses anything outside the joint limits and rate-limits to
-the joints' max velocity; this module checks the limits before a single command goes out.
+rollouts assume, never faster than 80 % of the joints' max velocity. The control board refuses
+anything outside the joint limits and rate-limits to the max velocity; this module checks the
+limits before a single command goes out.
 
 After each point the arm is given time to settle and the features are read: from the
 simulator's scene (the object's position, painted squares) and, when a camera tracker publishes
@@ -49,7 +50,7 @@ class Performer:
     prefix: str = "teoSim"
     held: str = "marker"            # the object whose position X Y Z are
     segment: float = 1.0            # s per point at least
-    speed: float = 0.5              # fraction of the max joint velocity a segment may use
+    speed: float = 0.8              # fraction of the max joint velocity a segment may use
     rate: float = 50.0              # Hz of the command stream
     settle_tolerance: float = 0.2   # deg
     settle_timeout: float = 5.0     # s

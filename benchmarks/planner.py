@@ -1,0 +1,218 @@
+"""The planner on the simulator: evaluations and wall time to success, GA vs CMA-ES, per strategy,
+on CLEAN and PAINT; and rollout throughput with 1 and 2 simulator workers.
+
+Everything goes through the real path of `cgda_planner`: `SimRollouts` → `spread_rollouts` over
+Zenoh → `dart_sim --worker` processes, on a private router and namespace. Demonstrations are the
+planner's scripted ones, learned with DMF and generalization as the apps do.
+
+- CLEAN (TEO's left arm, joints 0 1 3, features X Y Z mm, ε = 20 mm): individual evolution over
+  the 10-point circle; IET over it; full trajectory evolution of its first 3 points (9 genes).
+  Success: every point of the winner within ε.
+- PAINT (right arm, joints 0 1 3, % painted + painted centroid, ε = 8): IET over the 16 squares;
+  full trajectory evolution of the first 3 squares. Success: the demonstrated squares painted in
+  the demonstrated order by the whole winner. (Individual evolution cannot succeed on PAINT: each
+  point alone starts from the same pose, so % painted cannot accumulate; it is not measured.)
+
+Optimizers: the thesis GA (population 30, tournament 3, p_mut 0.7, stop after 10 generations
+without improvement) and CMA-ES (pycma, IPOP restarts), the same ε and evaluation budget per
+evolution. ERT = all evaluations spent / successful runs (COCO's expected running time).
+Targets: ERT(GA) / ERT(CMA-ES) ≥ 5; 2 workers ≥ 1.6× the rollout throughput of 1.
+
+    python benchmarks/planner.py [--seeds 5] [--batch 64]
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import subprocess
+import sys
+import tempfile
+import time
+import uuid
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from modules.cgda_planner import demonstrations                      # noqa: E402
+from modules.cgda_planner.features import FeatureMap                  # noqa: E402
+from modules.cgda_planner.rollouts import SimRollouts                 # noqa: E402
+from modules.dart_sim.scene import load_scene                         # noqa: E402
+from shared.bus import BusSettings, Node                              # noqa: E402
+from shared.cgda.data import read_demonstrations                      # noqa: E402
+from shared.cgda.dmf import DemonstrationSelector                     # noqa: E402
+from shared.cgda.execution import Execution                           # noqa: E402
+from shared.cgda.generalization import GeneralizedAction, learn       # noqa: E402
+from shared.robot import load_robot                                   # noqa: E402
+
+PAINT_SCENE = "modules/cgda_planner/scenes/paint_wall_reach.yaml"
+PAINT_ORDER = [0, 1, 2, 3, 7, 6, 5, 4, 8, 9, 10, 11, 15, 14, 13, 12]
+CLEAN_CENTRE = [633.0, 533.0, 456.0]
+JOINTS = [0, 1, 3]
+OPTIMIZERS: dict[str, tuple[str, dict[str, Any]]] = {
+    "GA (thesis)": ("ga", {"pop_size": 30}),
+    "CMA-ES": ("cmaes", {"restarts": 6}),
+}
+
+
+@dataclass(frozen=True)
+class Task:
+    name: str
+    scene: str
+    arm: str
+    model: GeneralizedAction
+    features: FeatureMap
+    strategy: str
+    points: int
+    epsilon: float
+    budget: int
+
+
+class Workers:
+    """A private router and `dart_sim --worker` processes, ended by pid."""
+
+    def __init__(self) -> None:
+        import socket
+        with socket.socket() as s:
+            s.bind(("127.0.0.1", 0))
+            port = s.getsockname()[1]
+        self.endpoint, self.namespace = f"tcp/127.0.0.1:{port}", f"bench-{uuid.uuid4().hex[:6]}"
+        self.router = Node("bench-router", BusSettings(mode="router", listen=(self.endpoint,), connect=(),
+                                                       namespace=self.namespace), presence=False)
+        self.node = Node("bench", BusSettings(connect=(self.endpoint,), namespace=self.namespace))
+        self.procs: list[subprocess.Popen[bytes]] = []
+
+    def start(self, name: str, scene: str) -> None:
+        env = {**os.environ, **self.node.settings.to_env(), "PYTHONPATH": str(ROOT)}
+        self.procs.append(subprocess.Popen([sys.executable, "-m", "modules.dart_sim", "--name", name, "--scene", scene,
+                                            "--worker"], env=env, cwd=ROOT, stdout=subprocess.DEVNULL,
+                                           stderr=subprocess.DEVNULL))
+        presence = self.node.watch_presence()
+        if not presence.wait(lambda alive: name in alive, 30):
+            raise RuntimeError(f"worker {name} did not come up")
+
+    def stop_all(self) -> None:
+        for p in self.procs:
+            p.terminate()
+            try:
+                p.wait(timeout=5)
+            except subprocess.TimeoutExpired:
+                p.kill()
+                p.wait()
+        self.procs.clear()
+
+    def close(self) -> None:
+        self.stop_all()
+        self.node.close()
+        self.router.close()
+
+
+def learned(kind: str, folder: Path) -> GeneralizedAction:
+    if kind == "CLEAN":
+        files = demonstrations.clean(folder / "clean", CLEAN_CENTRE)
+    else:
+        files = demonstrations.paint(folder / "paint", load_scene(PAINT_SCENE).wall, PAINT_ORDER)
+    return learn(read_demonstrations(files), kind, DemonstrationSelector())[0]
+
+
+def success(task: Task, evaluate: SimRollouts, joints: np.ndarray, target: np.ndarray) -> bool:
+    features = evaluate(joints[None])[0]
+    if task.features.wall is not None:
+        return evaluate.last_orders[0] == task.features.order_of(target)
+    return bool(np.all(np.linalg.norm(features - target, axis=1) < task.epsilon))
+
+
+def measure(task: Task, node: Node, label: str, seeds: int) -> dict[str, Any]:
+    name, options = OPTIMIZERS[label]
+    arm = load_robot("teo").part(task.arm)
+    bounds = np.column_stack([arm.lower[JOINTS], arm.upper[JOINTS]])
+    evaluate = SimRollouts(node, task.arm, JOINTS, np.zeros(arm.dof), task.features)
+    target = task.model.points[: task.points]
+    ex = Execution(evaluate, bounds, strategy=task.strategy, optimizer=name, epsilon=task.epsilon,
+                   optimizer_options={"max_evaluations": task.budget, **options})
+    evals, seconds, ok = [], [], 0
+    for seed in range(seeds):
+        t0 = time.perf_counter()
+        result = ex.run(target, seed=seed)
+        seconds.append(time.perf_counter() - t0)
+        evals.append(result.evaluations)
+        ok += success(task, evaluate, result.joints, target)
+    return {"ok": ok, "evals": evals, "seconds": seconds,
+            "ert": sum(evals) / ok if ok else float("inf"), "wall": sum(seconds) / ok if ok else float("inf")}
+
+
+def throughput(node: Node, workers: Workers, batch: int, scene: str) -> tuple[float, float]:
+    """Rollouts/s of PAINT-like trajectories (16 points) with 1 worker, then with 2."""
+    arm = load_robot("teo").part("rightArm")
+    rng = np.random.default_rng(0)
+    features = FeatureMap(("painted", "painted_Y", "painted_Z"), load_scene(scene).wall)
+    evaluate = SimRollouts(node, "rightArm", JOINTS, np.zeros(arm.dof), features)
+    rates = []
+    for n in (1, 2):
+        workers.stop_all()
+        for k in range(n):
+            workers.start(f"w{k}", scene)
+        Q = rng.uniform(arm.lower[JOINTS], arm.upper[JOINTS], (batch, 16, len(JOINTS)))
+        evaluate(Q)                                        # warm-up: discovery, first queries
+        t0, reps = time.perf_counter(), 5
+        for _ in range(reps):
+            evaluate(Q)
+        rates.append(reps * batch / (time.perf_counter() - t0))
+        assert len(evaluate.workers) >= n
+    return rates[0], rates[1]
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--seeds", type=int, default=5)
+    parser.add_argument("--batch", type=int, default=64, help="trajectories per rollout batch (throughput)")
+    args = parser.parse_args()
+    workers = Workers()
+    try:
+        with tempfile.TemporaryDirectory() as tmp:
+            clean, paint = learned("CLEAN", Path(tmp)), learned("PAINT", Path(tmp))
+        cf, pf = FeatureMap(clean.feature_names), FeatureMap(paint.feature_names, load_scene(PAINT_SCENE).wall)
+        tasks = [Task("CLEAN 10-pt circle", "clean", "leftArm", clean, cf, "individual", 10, 20.0, 5000),
+                 Task("CLEAN 10-pt circle", "clean", "leftArm", clean, cf, "iet", 10, 20.0, 5000),
+                 Task("CLEAN first 3 pts", "clean", "leftArm", clean, cf, "full", 3, 20.0, 20000),
+                 Task("PAINT 16 squares", PAINT_SCENE, "rightArm", paint, pf, "iet", 16, 8.0, 5000),
+                 Task("PAINT first 3 squares", PAINT_SCENE, "rightArm", paint, pf, "full", 3, 8.0, 20000)]
+        print(f"{args.seeds} seeds per row; joints {JOINTS}; one dart_sim --worker; budget per evolution as listed\n")
+        head = (f"{'task':<22} {'strategy':<10} {'optimizer':<12} {'ok':>5} {'evals median [min-max]':>24} "
+                f"{'ERT':>8} {'s/success':>9}  {'ERT GA/CMA':>10} {'time GA/CMA':>11}")
+        print(head)
+        print("-" * len(head))
+        ratios = []
+        scene = None
+        for task in tasks:
+            if task.scene != scene:
+                workers.stop_all()
+                workers.start("w0", task.scene)
+                scene = task.scene
+            rows = {label: measure(task, workers.node, label, args.seeds) for label in OPTIMIZERS}
+            ga, cma = rows["GA (thesis)"], rows["CMA-ES"]
+            ratio = (ga["ert"] / cma["ert"], ga["wall"] / cma["wall"])
+            ratios.append((task, ratio))
+            for label, r in rows.items():
+                ev = np.array(r["evals"])
+                last = label == "CMA-ES"
+                print(f"{task.name:<22} {task.strategy:<10} {label:<12} {r['ok']:>2}/{args.seeds:<2} "
+                      f"{f'{int(np.median(ev))} [{ev.min()}-{ev.max()}]':>24} {r['ert']:>8.0f} {r['wall']:>9.2f}  "
+                      + (f"{ratio[0]:>9.1f}x {ratio[1]:>10.1f}x" if last else ""))
+        one, two = throughput(workers.node, workers, args.batch, PAINT_SCENE)
+        print(f"\nrollout throughput, PAINT trajectories of 16 points, batches of {args.batch}: "
+              f"1 worker {one:.0f}/s, 2 workers {two:.0f}/s, ratio {two / one:.2f}x (target >= 1.6x) "
+              f"on {os.cpu_count()} cores")
+        for task, (ert, wall) in ratios:
+            print(f"{task.name} / {task.strategy}: CMA-ES needs {ert:.1f}x fewer evaluations per success "
+                  f"than the thesis GA ({wall:.1f}x less time); target >= 5x: {'met' if ert >= 5 else 'NOT met'}")
+    finally:
+        workers.close()
+
+
+if __name__ == "__main__":
+    main()
