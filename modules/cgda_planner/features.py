@@ -10,7 +10,8 @@ An action's features are matched by name with what a rollout (or the live scene)
 
 % painted alone says how much is painted, not where; the centroid of the painted region (what a
 colour tracker reports for the painted colour) pins down which square was added at each point,
-so the demonstrated order of the squares is part of the goal.
+so the demonstrated order of the squares is part of the goal. The camera tracker names the
+position `x y z`; those names are accepted too.
 """
 from __future__ import annotations
 
@@ -26,6 +27,11 @@ WALL = ("painted", "painted_Y", "painted_Z")
 KNOWN = SPATIAL + WALL
 
 
+def canonical(name: str) -> str:
+    """The planner's name for a feature: the tracker's lower-case `x y z` are `X Y Z`."""
+    return name.upper() if name in ("x", "y", "z") else name
+
+
 class FeatureError(ValueError):
     """An action asks for a feature the simulator cannot measure."""
 
@@ -35,19 +41,20 @@ class FeatureMap:
 
     def __init__(self, names: Sequence[str], wall: WallSpec | None = None) -> None:
         self.names = tuple(names)
-        unknown = [n for n in self.names if n not in KNOWN]
+        self.keys = tuple(canonical(n) for n in self.names)
+        unknown = [n for n, k in zip(self.names, self.keys) if k not in KNOWN]
         if unknown:
             raise FeatureError(f"features {unknown} cannot be measured in simulation; known: {list(KNOWN)}")
         if not self.names:
             raise FeatureError("an action needs at least one feature")
         self.wall = PaintWall(wall) if wall is not None else None
-        if self.wall is None and set(self.names) & set(WALL):
-            raise FeatureError(f"features {sorted(set(self.names) & set(WALL))} need a scene with a paint wall")
+        if self.wall is None and set(self.keys) & set(WALL):
+            raise FeatureError(f"features {sorted(set(self.keys) & set(WALL))} need a scene with a paint wall")
 
     @property
     def spatial(self) -> bool:
         """True when every feature is a position (success is then a distance per point)."""
-        return set(self.names) <= set(SPATIAL)
+        return set(self.keys) <= set(SPATIAL)
 
     @property
     def squares(self) -> int:
@@ -64,13 +71,13 @@ class FeatureMap:
         values = {"X": xyz_mm[0], "Y": xyz_mm[1], "Z": xyz_mm[2], "painted": percent}
         if self.wall is not None:
             values["painted_Y"], values["painted_Z"] = self.painted_centroid(order)
-        return np.array([values[n] for n in self.names], dtype=float)
+        return np.array([values[k] for k in self.keys], dtype=float)
 
     def from_rollout(self, reply: RolloutReply) -> np.ndarray:
         """`[B, T, F]` from a rollout reply (positions, % after each point, order painted)."""
         columns = {"X": reply.xyz[..., 0], "Y": reply.xyz[..., 1], "Z": reply.xyz[..., 2],
                    "painted": reply.painted}
-        if self.wall is not None and {"painted_Y", "painted_Z"} & set(self.names):
+        if self.wall is not None and {"painted_Y", "painted_Z"} & set(self.keys):
             counts = np.rint(reply.painted / 100.0 * self.squares).astype(int)
             centroid = np.empty((*counts.shape, 2))
             for b, order in enumerate(reply.order):
@@ -80,7 +87,7 @@ class FeatureMap:
                                      / np.arange(1, len(order) + 1)[:, None]])
                 centroid[b] = running[np.minimum(counts[b], len(order))]
             columns["painted_Y"], columns["painted_Z"] = centroid[..., 0], centroid[..., 1]
-        return np.stack([columns[n] for n in self.names], axis=-1).astype(float)
+        return np.stack([columns[k] for k in self.keys], axis=-1).astype(float)
 
     def order_of(self, generalized: np.ndarray) -> list[int] | None:
         """The squares a generalized PAINT trajectory adds, in order, when it carries % and centroid.
@@ -88,9 +95,9 @@ class FeatureMap:
         Between two points with n and n + 1 squares, the new square's centre is
         (n + 1)·c' − n·c; it is matched to the nearest centre. None when the trajectory does not say.
         """
-        if self.wall is None or not set(WALL) <= set(self.names):
+        if self.wall is None or not set(WALL) <= set(self.keys):
             return None
-        idx = [self.names.index(n) for n in WALL]
+        idx = [self.keys.index(n) for n in WALL]
         pct, yz = generalized[:, idx[0]], generalized[:, idx[1:]] / 1000.0
         counts = np.rint(pct / 100.0 * self.squares).astype(int)
         order: list[int] = []

@@ -10,7 +10,8 @@ limits before a single command goes out.
 
 After each point the arm is given time to settle and the features are read: from the
 simulator's scene (the object's position, painted squares) and, when a camera tracker publishes
-`tracker/<object>/features`, from the camera too.
+`tracker/<object>/features` (any object: the marker's x y z, a surface's % painted), from the
+camera too.
 """
 from __future__ import annotations
 
@@ -23,7 +24,7 @@ import numpy as np
 from shared.bus import Node, RpcError
 from shared.bus import messages as msg
 
-from .features import FeatureMap
+from .features import FeatureMap, canonical
 
 
 class PerformanceError(RuntimeError):
@@ -81,8 +82,8 @@ class Performer:
         board = self.node.client(f"{self.prefix}/{self.part}/rpc", timeout=5.0)
         state = self.node.subscriber(f"{self.prefix}/{self.part}/state", msg.JointState, depth=4)
         command = self.node.publisher(f"{self.prefix}/{self.part}/command", msg.JointCommand, latched=False)
-        tracker = self.node.subscriber(f"tracker/{self.held}/features", msg.Features, depth=4)
-        wall_tracker = self.node.subscriber("tracker/wall/features", msg.Features, depth=4)
+        tracker = self.node.subscriber("tracker/*/features", msg.Features, depth=64, latched=False)
+        seen: dict[str, float] = {}
         try:
             sim.call("reset")
             dof = len(start)
@@ -103,7 +104,7 @@ class Performer:
                 scene = sim.call("scene")
                 xyz = 1000.0 * np.asarray(scene["objects"].get(self.held, [np.nan] * 3), float)
                 measured.append(self.features.row(xyz, float(scene["percent"]), scene["order"]))
-                camera.append(self._camera(tracker, wall_tracker))
+                camera.append(self._camera(tracker, seen))
                 previous = target
             have_camera = all(c is not None for c in camera)
             return Performance(np.array(measured), np.array(camera) if have_camera else None,
@@ -126,13 +127,11 @@ class Performer:
                                        f"within {self.settle_timeout:g} s (at {pos})")
         raise PerformanceError("cancelled")
 
-    def _camera(self, tracker, wall_tracker) -> np.ndarray | None:
+    def _camera(self, tracker, seen: dict[str, float]) -> np.ndarray | None:
         """The action's features as the camera tracker last saw them, if it sees all of them."""
-        seen: dict[str, float] = {}
-        for sub in (tracker, wall_tracker):
-            last = sub.latest()
-            if last is not None and last.valid:
-                seen.update(zip(last.names, np.asarray(last.values, float).tolist()))
-        if not all(n in seen for n in self.features.names):
+        while (item := tracker.next(timeout=0)) is not None:
+            if item.msg.valid:
+                seen.update(zip(map(canonical, item.msg.names), np.asarray(item.msg.values, float).tolist()))
+        if not all(k in seen for k in self.features.keys):
             return None
-        return np.array([seen[n] for n in self.features.names])
+        return np.array([seen[k] for k in self.features.keys])

@@ -112,3 +112,11 @@ def test_run_folder_checkpoints_round_trip_and_bad_ones_are_named(tmp_path):
     (folder.path / "checkpoint.json").write_text('{"steps": [')
     with pytest.raises(RunFolderError, match=r"checkpoint.json:1:\d+: not valid JSON"):
         folder.load_steps()
+
+
+def test_the_trackers_lower_case_position_names_are_accepted(paint_world):
+    wall, rollout, snap = paint_world
+    fm = FeatureMap(("x", "y", "z"))
+    assert fm.spatial and fm.names == ("x", "y", "z")
+    reply = rollout.run(RolloutRequest(part="rightArm", joints=[0], points=np.zeros((1, 2, 1))), snap)
+    np.testing.assert_allclose(fm.from_rollout(reply), reply.xyz)

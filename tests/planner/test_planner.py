@@ -3,6 +3,8 @@ from __future__ import annotations
 
 import json
 import signal
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -86,3 +88,23 @@ def test_a_killed_planner_resumes_from_its_checkpoint(bus, tmp_path, paint_demos
     for png in ("features.png", "fitness.png", "time_per_point.png"):
         assert (run / png).stat().st_size > 1000
     assert np.isfinite(summary["max_error"]) and "performed" not in summary
+
+
+def test_cgda_plan_execute_follows_the_job_and_exits_with_its_code(bus, tmp_path, paint_demos):
+    bus.spawn("-m", "modules.dart_sim", "--name", "sim", "--scene", SCENE, "--worker", name="sim",
+              ready_timeout=30)
+    start_planner(bus, tmp_path, "--learn", "PAINT", str(paint_demos))
+    cli = [sys.executable, "-c", "from shared.cli import main; main()", "plan"]
+    where = ["--connect", bus.endpoint, "--namespace", bus.namespace]
+    done = subprocess.run([*cli, "execute", "PAINT", "--epsilon", "8", "--no-perform", "--seed", "2", *where],
+                          env=bus.env(), capture_output=True, text=True, timeout=60)
+    assert done.returncode == 0, done.stdout + done.stderr
+    assert "success: the 4 demonstrated squares painted, in the demonstrated order" in done.stdout
+    run = Path(done.stdout.split("run folder ", 1)[1].split()[0])
+    assert json.loads((run / "summary.json").read_text())["order_painted"] == {"simulated": ORDER}
+    job = json.loads(subprocess.run([*cli, "job", *where], env=bus.env(), capture_output=True, text=True,
+                                    timeout=20).stdout)
+    assert job["state"] == "done" and job["exit_code"] == 0 and job["points"] == len(ORDER)
+    refused = subprocess.run([*cli, "execute", "PAINT", "--joints", "0,9", *where], env=bus.env(),
+                             capture_output=True, text=True, timeout=20)
+    assert refused.returncode == 1 and "joints [9] are out of range" in refused.stderr
