@@ -67,17 +67,15 @@ class DartKinematics:
                                      for j in p.joints]), self.skel.getBodyNode(p.tool_link))
                        for n, p in robot.parts.items()}
 
-    def tool_points(self, part: str, q_deg: np.ndarray, offset=(0.0, 0.0, 0.0)) -> np.ndarray:
-        """(N, 3) root-frame positions of `offset` (tool frame) at each configuration (deg)."""
+    def tool_points(self, part: str, q_deg: np.ndarray, offsets=((0.0, 0.0, 0.0),)) -> np.ndarray:
+        """(N, M, 3) root-frame positions of M `offsets` (tool frame) at N configurations (deg)."""
         dofs, tool = self._parts[part]
-        out = np.empty((len(q_deg), 3))
-        q_rad = np.radians(q_deg)
-        offset = np.asarray(offset, float)
+        poses = []
         with self._lock:
-            for i, q in enumerate(q_rad):
+            for q in np.radians(q_deg):
                 self.skel.setPositions(dofs, q)
-                out[i] = tool.getWorldTransform().multiply(offset)
-        return out
+                poses.append(tool.getWorldTransform().matrix())
+        return _offset_points(np.array(poses), offsets)
 
 
 class DHKinematics:
@@ -86,10 +84,14 @@ class DHKinematics:
     def __init__(self, robot: Robot) -> None:
         self.robot = robot
 
-    def tool_points(self, part: str, q_deg: np.ndarray, offset=(0.0, 0.0, 0.0)) -> np.ndarray:
-        """(N, 3) root-frame positions of `offset` (tool frame) at each configuration (deg)."""
-        T = fk_batch(self.robot.part(part), q_deg)
-        return T[:, :3, 3] + T[:, :3, :3] @ np.asarray(offset, float)
+    def tool_points(self, part: str, q_deg: np.ndarray, offsets=((0.0, 0.0, 0.0),)) -> np.ndarray:
+        """(N, M, 3) root-frame positions of M `offsets` (tool frame) at N configurations (deg)."""
+        return _offset_points(fk_batch(self.robot.part(part), q_deg), offsets)
+
+
+def _offset_points(poses: np.ndarray, offsets) -> np.ndarray:
+    """(N, M, 3): M tool-frame offsets seen from the root at N tool poses (N, 4, 4)."""
+    return poses[:, None, :3, 3] + np.einsum("nij,mj->nmi", poses[:, :3, :3], np.asarray(offsets, float).reshape(-1, 3))
 
 
 def choose_kinematics(skeleton: dart.dynamics.Skeleton, robot: Robot, samples: int = 50,
@@ -119,29 +121,22 @@ class Rollout:
         seq = np.concatenate([np.broadcast_to(start, (B, 1, part.dof)), full], axis=1)
         frac = np.arange(1, req.substeps + 1) / req.substeps                       # (S,)
         path = seq[:, :-1, None] + (seq[:, 1:, None] - seq[:, :-1, None]) * frac[:, None]
+        # the part paints with what it holds, else with its tool point; one FK pass gives both the
+        # brush (offset 0) and, when it differs, the feature (offset 1), at the start pose too
         held = next((o for o, p in snap.held.items() if p == req.part), None)
-        flat = path.reshape(-1, part.dof)
-        tool = self.kin.tool_points(req.part, flat).reshape(B, T, req.substeps, 3)
-        # the part paints with what it holds, else with its tool point
-        brush = tool if held is None else \
-            self.kin.tool_points(req.part, flat, snap.grips[held]).reshape(B, T, req.substeps, 3)
         feature = req.feature or held or "tool"
-        if feature == "tool":
-            xyz = tool[:, :, -1]
-        elif feature == held:
-            xyz = brush[:, :, -1]
+        offsets = [snap.grips[held] if held else (0.0, 0.0, 0.0)] + [(0.0, 0.0, 0.0)] * (feature == "tool" and held is not None)
+        points = self.kin.tool_points(req.part, np.concatenate([start[None], path.reshape(-1, part.dof)]), offsets)
+        brush = points[1:, 0].reshape(B, T, req.substeps, 3)
+        if feature in ("tool", held):
+            xyz = points[1:, -1].reshape(B, T, req.substeps, 3)[:, :, -1]
         else:
             xyz = np.broadcast_to(self._fixed_point(feature, snap), (B, T, 3))
         painted, order = np.zeros((B, T)), [[] for _ in range(B)]
         if snap.wall is not None:
-            others = self._other_painters(req.part, snap)                          # (K-1, 3)
-            start_brush = self.kin.tool_points(req.part, start[None], snap.grips[held] if held else (0, 0, 0))
-            for b in range(B):
-                moving = np.concatenate([start_brush, brush[b].reshape(-1, 3)])[:, None]
-                points = np.concatenate([moving, np.broadcast_to(others, (len(moving), *others.shape))], 1)
-                wall = PaintWall(snap.wall)
-                painted[b] = wall.paint_path(points)[1:].reshape(T, req.substeps)[:, -1]
-                order[b] = wall.order
+            moving = np.concatenate([np.broadcast_to(points[0, 0], (B, 1, 3)), brush.reshape(B, -1, 3)], axis=1)
+            percent, order = PaintWall(snap.wall).paint_batch(moving[:, :, None], self._other_painters(req.part, snap))
+            painted = percent[:, 1:].reshape(B, T, req.substeps)[:, :, -1]
         return RolloutReply(xyz=np.ascontiguousarray(xyz) * 1000.0, painted=painted, order=order,
                             feature=feature)
 
@@ -180,14 +175,14 @@ class Rollout:
     def _fixed_point(self, obj: str, snap: Snapshot) -> np.ndarray:
         if obj in snap.held:                                       # held by another, still part
             holder = snap.held[obj]
-            return self.kin.tool_points(holder, snap.positions[holder][None], snap.grips[obj])[0]
+            return self.kin.tool_points(holder, snap.positions[holder][None], [snap.grips[obj]])[0, 0]
         return snap.objects[obj]
 
     def _other_painters(self, part: str, snap: Snapshot) -> np.ndarray:
         """(K, 3): the still parts' brushes (held object, else tool point)."""
         holding = {p: o for o, p in snap.held.items()}
         return np.array([self.kin.tool_points(n, snap.positions[n][None],
-                                              snap.grips[holding[n]] if n in holding else (0, 0, 0))[0]
+                                              [snap.grips[holding[n]] if n in holding else (0, 0, 0)])[0, 0]
                          for n in snap.robot.parts if n != part]).reshape(-1, 3)
 
 

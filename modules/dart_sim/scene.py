@@ -140,6 +140,9 @@ class PaintWall:
         r, c = np.divmod(np.arange(spec.rows * spec.cols), spec.cols)
         self.centres = np.asarray(spec.origin) + np.stack(
             [np.zeros(r.size), c * spec.square, r * spec.square], axis=1)
+        x0, y0, z0 = spec.origin
+        self._ys, self._zs = y0 + np.arange(spec.cols) * spec.square, z0 + np.arange(spec.rows) * spec.square
+        self._x0, self._r2 = x0, spec.paint_radius ** 2
         self.reset()
 
     def reset(self) -> None:
@@ -159,17 +162,51 @@ class PaintWall:
         """Paints along `path` (T, K, 3): K painting points at each of T instants.
 
         Returns the painted % after each instant; squares reached at the same instant are
-        ordered by distance. Rollouts and the live world both call this, so they agree.
+        ordered by distance. Rollouts (through `paint_batch`) and the live world both call this
+        rule, so they agree.
         """
-        path = np.asarray(path, float).reshape(len(path), -1, 3)
-        dist = np.linalg.norm(path[:, :, None, :] - self.centres, axis=-1).min(axis=1)  # (T, S)
-        within = dist <= self.spec.paint_radius
-        within[:, self.order] = False
-        reached = within.any(axis=0)
-        first = np.where(reached, within.argmax(axis=0), len(path))
-        new = np.flatnonzero(reached)
-        new = new[np.lexsort((dist[first[new], new], first[new]))]
-        before = len(self.order)
-        self.order.extend(int(i) for i in new)
-        counts = before + np.searchsorted(np.sort(first[new]), np.arange(len(path)), side="right")
-        return 100.0 * counts / len(self.centres)
+        path = np.asarray(path, float)
+        percent, (self.order,) = self.paint_batch(path.reshape(1, len(path), -1, 3))
+        return percent[0]
+
+    def paint_batch(self, paths: np.ndarray, still: np.ndarray | None = None) -> tuple[np.ndarray, list[list[int]]]:
+        """Paints B copies of this wall, each from its present state, along `paths` (B, T, K, 3),
+        with `still` painting points (F, 3) present at every instant; the wall itself is unchanged.
+
+        Returns the painted % (B, T) and per copy its order: this wall's, then the new squares.
+        The copies are done in chunks so the (b, t, k, square) distances stay within a few MB.
+        """
+        paths = np.asarray(paths, float)
+        B, T = paths.shape[:2]
+        paths = paths.reshape(B, T, -1, 3)
+        S = len(self.centres)
+        still_d2 = np.full(S, np.inf) if still is None or not len(still) else \
+            self._squared_distances(np.asarray(still, float).reshape(-1, 3)).min(axis=0)
+        chunk = max(1, 2**18 // (T * paths.shape[2] * S))
+        percent, orders = np.empty((B, T)), []
+        for c in range(0, B, chunk):
+            d2 = np.minimum(self._squared_distances(paths[c:c + chunk]).min(axis=2), still_d2)
+            percent[c:c + chunk] = self._first_reached(d2, orders)
+        return percent, orders
+
+    def _squared_distances(self, p: np.ndarray) -> np.ndarray:
+        """(..., S) squared distances of points (..., 3) to the centres. The grid is separable, so
+        this costs one term per row and per column, not one 3-vector per square."""
+        dx = (p[..., 0] - self._x0) ** 2
+        dy = (p[..., 1, None] - self._ys) ** 2                               # (..., cols)
+        dz = (p[..., 2, None] - self._zs) ** 2                               # (..., rows)
+        return (dx[..., None, None] + dy[..., None, :] + dz[..., :, None]).reshape(*p.shape[:-1], -1)
+
+    def _first_reached(self, d2: np.ndarray, orders: list[list[int]]) -> np.ndarray:
+        """From squared distances (b, T, S): appends each copy's order to `orders`, returns % (b, T)."""
+        n, T, S = d2.shape
+        within = d2 <= self._r2
+        within[:, :, self.order] = False
+        b, s = np.nonzero(within.any(axis=1))
+        t = within.argmax(axis=1)[b, s]                       # the instant each new square is reached
+        by = np.lexsort((d2[b, t, s], t, b))                   # per copy, by instant, then distance
+        b, s, t = b[by], s[by], t[by]
+        ends = np.cumsum(np.bincount(b, minlength=n))[:-1]
+        orders.extend(self.order + part.tolist() for part in np.split(s, ends))
+        new = np.bincount(b * T + t, minlength=n * T).reshape(n, T)
+        return 100.0 * (len(self.order) + np.cumsum(new, axis=1)) / S

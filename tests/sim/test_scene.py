@@ -68,3 +68,20 @@ def test_painting_point_by_point_equals_the_whole_path() -> None:
 def test_far_points_paint_nothing() -> None:
     wall = PaintWall(WallSpec())
     assert wall.paint_path(np.array([[[0.0, 0.0, 0.0]]]))[0] == 0.0 and wall.order == []
+
+
+def test_painting_a_batch_equals_painting_each_copy_on_its_own() -> None:
+    rng = np.random.default_rng(2)
+    paths = rng.uniform([0.4, -1.0, 0.2], [0.7, 0.0, 1.0], size=(7, 40, 1, 3))
+    still = np.array([[0.55, -0.6, 0.52]])                 # a resting hand over square 5
+    wall = PaintWall(WallSpec())
+    wall.paint_path(np.array([[wall.centres[10]]]))        # square 10 painted before the batch
+    percent, orders = wall.paint_batch(paths, still)
+    assert wall.order == [10] and percent.shape == (7, 40)
+    for b in range(7):
+        alone = PaintWall(WallSpec())
+        alone.order = [10]
+        pct = alone.paint_path(np.concatenate([paths[b], np.broadcast_to(still, (40, 1, 3))], axis=1))
+        assert orders[b] == alone.order and orders[b][:2] == [10, 5]
+        np.testing.assert_array_equal(percent[b], pct)
+    assert len({tuple(o) for o in orders}) > 1               # the copies really differ
