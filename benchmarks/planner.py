@@ -166,6 +166,12 @@ def throughput(node: Node, workers: Workers, batch: int, scene: str) -> tuple[fl
     return rates[0], rates[1]
 
 
+def ratio_text(ga: float, cma: float) -> str:
+    if np.isinf(ga) and np.isinf(cma):
+        return "n/a"
+    return "GA none ok" if np.isinf(ga) else f"{ga / cma:.1f}x"
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--seeds", type=int, default=5)
@@ -195,21 +201,21 @@ def main() -> None:
                 scene = task.scene
             rows = {label: measure(task, workers.node, label, args.seeds) for label in OPTIMIZERS}
             ga, cma = rows["GA (thesis)"], rows["CMA-ES"]
-            ratio = (ga["ert"] / cma["ert"], ga["wall"] / cma["wall"])
-            ratios.append((task, ratio))
+            ratio = (ratio_text(ga["ert"], cma["ert"]), ratio_text(ga["wall"], cma["wall"]))
+            ratios.append((task, ratio, ga["ert"] / cma["ert"]))
             for label, r in rows.items():
                 ev = np.array(r["evals"])
                 last = label == "CMA-ES"
                 print(f"{task.name:<22} {task.strategy:<10} {label:<12} {r['ok']:>2}/{args.seeds:<2} "
                       f"{f'{int(np.median(ev))} [{ev.min()}-{ev.max()}]':>24} {r['ert']:>8.0f} {r['wall']:>9.2f}  "
-                      + (f"{ratio[0]:>9.1f}x {ratio[1]:>10.1f}x" if last else ""))
+                      + (f"{ratio[0]:>10} {ratio[1]:>11}" if last else ""))
         one, two = throughput(workers.node, workers, args.batch, PAINT_SCENE)
         print(f"\nrollout throughput, PAINT trajectories of 16 points, batches of {args.batch}: "
               f"1 worker {one:.0f}/s, 2 workers {two:.0f}/s, ratio {two / one:.2f}x (target >= 1.6x) "
               f"on {os.cpu_count()} cores")
-        for task, (ert, wall) in ratios:
-            print(f"{task.name} / {task.strategy}: CMA-ES needs {ert:.1f}x fewer evaluations per success "
-                  f"than the thesis GA ({wall:.1f}x less time); target >= 5x: {'met' if ert >= 5 else 'NOT met'}")
+        for task, (ert, wall), value in ratios:
+            print(f"{task.name} / {task.strategy}: ERT(GA) / ERT(CMA-ES) = {ert} (wall time {wall}); "
+                  f"target >= 5x: {'met' if value >= 5 else 'NOT met'}")
     finally:
         workers.close()
 

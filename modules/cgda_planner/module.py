@@ -184,7 +184,10 @@ class Planner(Module):
             raise RpcError(f"recognize {file}: {exc}") from None
 
     def execute(self, action: Any, *options: Any) -> dict[str, str]:
-        request = self._checked(ExecuteRequest.from_words(action, list(options)))
+        try:
+            request = ExecuteRequest.from_words(action, list(options))
+        except RequestError as exc:
+            raise RpcError(str(exc)) from None
         job = self._start(request)
         return {"job": job.folder.path.name, "run": str(job.folder.path)}
 
