@@ -4,13 +4,13 @@ Reads the recorder's layout (`<demo>/<key>/data.log` + `info.log`) or the lab's,
 icra2018 logs (`<action>/<stream>/data-N.log`, no info file: pass `--number N`). Each stream is
 timed on its own clock from its first sample (the lab's streams disagree by minutes), scaled by
 `--speed`, optionally looped. Messages keep their recorded stamps, so a replay recorded again
-gives the same files. A last line cut short by a crash is dropped with a warning.
+gives the same files. Files are parsed by `shared.cgda.data` (the reader `cgda learn` uses), so a
+last line cut short by a crash is dropped with a warning and bad lines are named the same way.
 """
 from __future__ import annotations
 
 import argparse
 import heapq
-import logging
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -20,81 +20,39 @@ import numpy as np
 
 from shared.bus import join
 from shared.bus import messages as msg
+from shared.cgda.data import DataError, YarpLog, read_yarp_log
 from shared.module import Module
-
-
-class PlaybackError(ValueError):
-    """A log that cannot be replayed; names the file and line."""
 
 
 @dataclass(frozen=True)
 class Stream:
-    """One key's recording: times (s), values (N×M) and what the messages were."""
+    """One key's recording, and what its messages were (from the info.log, else the folder's name)."""
     key: str
     schema: str
     object: str
-    names: tuple[str, ...]
-    units: tuple[str, ...]
-    t: np.ndarray
-    values: np.ndarray
-    source: Path
+    log: YarpLog
+
+    @property
+    def t(self) -> np.ndarray:
+        return self.log.t
+
+    @property
+    def values(self) -> np.ndarray:
+        return self.log.values
 
     def message(self, i: int) -> msg.Features | msg.JointState:
+        names = [f.name for f in self.log.features]
         if self.schema == "cgda.JointState/1":
-            return msg.JointState(names=list(self.names), position=self.values[i], stamp=float(self.t[i]))
-        return msg.Features(object=self.object, names=list(self.names), values=self.values[i],
-                            units=list(self.units), stamp=float(self.t[i]))
-
-
-def _rows(path: Path) -> np.ndarray:
-    """`id timestamp values…` lines as numbers; an unterminated last line (a crash) is dropped."""
-    text = path.read_text()
-    lines = text.split("\n")
-    if lines[-1].strip():
-        logging.getLogger(__name__).warning("%s: last line is cut short (a crash?); dropped", path)
-    lines = lines[:-1]
-    rows: list[list[float]] = []
-    for n, line in enumerate(lines, 1):
-        if not line.strip() or line.startswith("#"):
-            continue
-        try:
-            row = [float(tok) for tok in line.split()]
-        except ValueError:
-            raise PlaybackError(f"{path}:{n}: not a line of numbers: {line[:60]!r}") from None
-        if len(row) < 3 or (rows and len(row) != len(rows[0])):
-            raise PlaybackError(f"{path}:{n}: {len(row)} fields, expected id timestamp values "
-                                f"({len(rows[0]) if rows else '≥3'} fields)")
-        if not np.isfinite(row).all():
-            raise PlaybackError(f"{path}:{n}: non-finite value")
-        rows.append(row)
-    if not rows:
-        raise PlaybackError(f"{path}: no samples")
-    return np.array(rows)
-
-
-def _info(path: Path) -> dict[str, str]:
-    out = {}
-    if path.is_file():
-        for line in path.read_text().splitlines():
-            name, sep, value = line.partition(": ")
-            if sep and not line.startswith("["):
-                out[name.strip()] = value.strip()
-    return out
+            return msg.JointState(names=names, position=self.values[i], stamp=float(self.t[i]))
+        return msg.Features(object=self.object, names=names, values=self.values[i],
+                            units=[f.unit for f in self.log.features], stamp=float(self.t[i]))
 
 
 def read_stream(data: Path, stream: str) -> Stream:
     """A data file and the info.log beside it (if any); `stream` is its folder relative to the demo."""
-    rows = _rows(data)
-    info = _info(data.parent / "info.log")
-    width = rows.shape[1] - 2
-    names = tuple(info["names"].split()) if "names" in info else tuple(f"col{i}" for i in range(width))
-    units = tuple(info.get("units", "").split()) or ("",) * width
-    if len(names) != width or len(units) != width:
-        raise PlaybackError(f"{data.parent / 'info.log'}: {len(names)} names / {len(units)} units for "
-                            f"{width} value columns in {data}")
-    key = info.get("key") or stream
-    return Stream(key, info.get("schema", "cgda.Features/1"), info.get("object") or stream.rsplit("/", 1)[-1],
-                  names, units, rows[:, 1], rows[:, 2:], data)
+    log = read_yarp_log(data)
+    return Stream(log.info.get("key") or stream, log.info.get("schema", "cgda.Features/1"),
+                  log.info.get("object") or stream.rsplit("/", 1)[-1], log)
 
 
 def read_demonstration(folder: Path, number: int | None = None) -> list[Stream]:
@@ -103,7 +61,7 @@ def read_demonstration(folder: Path, number: int | None = None) -> list[Stream]:
     files = sorted(folder.rglob(name))
     if not files:
         hint = "" if number is not None else " (lab logs are data-N.log: give the demonstration number)"
-        raise PlaybackError(f"{folder}: no {name} files{hint}")
+        raise DataError(f"{folder}: no {name} files{hint}")
     streams = []
     for f in files:
         stream = f.parent.relative_to(folder).as_posix()

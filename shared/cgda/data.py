@@ -22,7 +22,7 @@ import numpy as np
 
 __all__ = [
     "DataError", "DataWarning", "Feature", "Demonstration", "DemonstrationSet", "FileFormat",
-    "read_yarp", "read_lab", "read_csv", "read_demonstration", "read_demonstrations",
+    "YarpLog", "read_info", "read_yarp_log", "read_yarp", "read_lab", "read_csv", "read_demonstration", "read_demonstrations",
     "align_streams", "read_stream_folders", "parse_columns",
 ]
 
@@ -202,7 +202,11 @@ def parse_columns(text: str | None) -> list[Column] | None:
 
 
 def _read_numeric_rows(path: Path) -> np.ndarray:
-    """Whitespace-separated numbers, one sample a line; errors name the line."""
+    """Whitespace-separated numbers, one sample a line; errors name the line.
+
+    A malformed last line without an end of line is what a crash leaves while a line is being
+    written: it is dropped with a `DataWarning` instead of refusing the whole file.
+    """
     rows: list[list[float]] = []
     first_line = 0
     with path.open() as f:
@@ -211,22 +215,35 @@ def _read_numeric_rows(path: Path) -> np.ndarray:
             if not tokens or tokens[0].startswith("#"):
                 continue
             try:
-                row = [float(tok) for tok in tokens]
-            except ValueError:
-                bad = next(tok for tok in tokens if not _is_float(tok))
-                raise DataError(f"{path}:{lineno}: {bad!r} is not a number") from None
-            if rows and len(row) != len(rows[0]):
-                raise DataError(f"{path}:{lineno}: {len(row)} columns, but line {first_line} "
-                                f"has {len(rows[0])}")
-            if not all(np.isfinite(row)):
-                col = next(c for c, v in enumerate(row) if not np.isfinite(v))
-                raise DataError(f"{path}:{lineno}: column {col} is {tokens[col]}")
+                row = _numbers(path, lineno, tokens, rows[0] if rows else None, first_line)
+            except DataError:
+                if line.endswith("\n"):
+                    raise
+                warnings.warn(f"{path}:{lineno}: last line is cut short (no end of line; a crash?); "
+                              f"dropped", DataWarning, stacklevel=4)
+                break
             if not rows:
                 first_line = lineno
             rows.append(row)
     if not rows:
         raise DataError(f"{path}: empty file (no samples)")
     return np.array(rows)
+
+
+def _numbers(path: Path, lineno: int, tokens: list[str], first: list[float] | None,
+             first_line: int) -> list[float]:
+    """One line's numbers, checked against the first sample's width."""
+    try:
+        row = [float(tok) for tok in tokens]
+    except ValueError:
+        bad = next(tok for tok in tokens if not _is_float(tok))
+        raise DataError(f"{path}:{lineno}: {bad!r} is not a number") from None
+    if first is not None and len(row) != len(first):
+        raise DataError(f"{path}:{lineno}: {len(row)} columns, but line {first_line} has {len(first)}")
+    if not all(np.isfinite(row)):
+        col = next(c for c, v in enumerate(row) if not np.isfinite(v))
+        raise DataError(f"{path}:{lineno}: column {col} is {tokens[col]}")
+    return row
 
 
 def _is_float(tok: str) -> bool:
@@ -255,32 +272,98 @@ def _pick(path: Path, names: Sequence[str], columns: Sequence[Column] | None) ->
     return picked
 
 
-def _headerless(path: Path, skip: int, columns: Sequence[Column] | None,
-                units: Mapping[str, str] | None) -> Demonstration:
-    rows = _read_numeric_rows(path)
+def _demonstration(path: Path, t: np.ndarray, values: np.ndarray, features: Sequence[Feature],
+                   columns: Sequence[Column] | None, units: Mapping[str, str] | None = None
+                   ) -> Demonstration:
+    """The demonstration of the picked `columns`; `units` (by name) override the file's."""
+    cols = _pick(path, [f.name for f in features], columns)
+    units = units or {}
+    picked = tuple(Feature(features[c].name, units.get(features[c].name, features[c].unit)) for c in cols)
+    return Demonstration(t, values[:, cols], picked, str(path))
+
+
+def _split(path: Path, rows: np.ndarray, skip: int) -> tuple[np.ndarray, np.ndarray]:
+    """Times (the last of `skip` leading columns) and values of a headerless file."""
     if rows.shape[1] <= skip:
         raise DataError(f"{path}: {rows.shape[1]} column(s); expected {skip} leading column(s) "
                         f"and at least one value")
-    names = [f"col{i}" for i in range(rows.shape[1] - skip)]
-    cols = _pick(path, names, columns)
-    units = units or {}
-    features = tuple(Feature(names[c], units.get(names[c], "")) for c in cols)
-    return Demonstration(rows[:, skip - 1], rows[:, [skip + c for c in cols]], features, str(path))
+    return rows[:, skip - 1], rows[:, skip:]
+
+
+def _unnamed(width: int) -> tuple[Feature, ...]:
+    """Headerless columns are named by their value index, the same at learning and recognition."""
+    return tuple(Feature(f"col{i}") for i in range(width))
+
+
+INFO_FILE = "info.log"
+"""What YARP's datadumper (and our recorder) writes beside each `data.log`."""
+
+
+def read_info(data: str | Path) -> dict[str, str]:
+    """The `name: value` lines of the `info.log` beside a data file; {} when there is none.
+
+    The recorder writes `key`, `schema`, `object`, `names` and `units`; datadumper's own
+    `Type: Bottle;` and `[stamp] port [connected]` lines are kept or skipped alike.
+    """
+    path = Path(data).parent / INFO_FILE
+    if not path.is_file():
+        return {}
+    try:
+        text = path.read_text()
+    except (OSError, UnicodeDecodeError) as exc:
+        raise DataError(f"{path}: cannot read: {exc}") from None
+    out = {}
+    for line in text.splitlines():
+        name, sep, value = line.partition(":")
+        if sep and not line.startswith("["):
+            out[name.strip()] = value.strip()
+    return out
+
+
+@dataclass(frozen=True, eq=False)
+class YarpLog:
+    """A datadumper data file as recorded: stamps `t` (N,), `values` (N, M), the features its
+    `info.log` names (`col0…` without one) and that file's other lines (key, schema, object)."""
+
+    t: np.ndarray
+    values: np.ndarray
+    features: tuple[Feature, ...]
+    info: Mapping[str, str]
+    source: Path
+
+
+def read_yarp_log(path: str | Path) -> YarpLog:
+    """A YARP datadumper log `id timestamp values…` and the `info.log` beside it, unchecked as
+    a demonstration (one sample, or stamps out of order, can still be replayed)."""
+    path = Path(path)
+    t, values = _split(path, _read_numeric_rows(path), 2)
+    info = read_info(path)
+    width = values.shape[1]
+    names = info.get("names", "").split() or [f.name for f in _unnamed(width)]
+    units = info.get("units", "").split() or [""] * width
+    if len(names) != width or len(units) != width:
+        raise DataError(f"{path.parent / INFO_FILE}: {len(names)} names / {len(units)} units for "
+                        f"{width} value columns in {path}")
+    return YarpLog(t, values, tuple(map(Feature, names, units)), info, path)
 
 
 def read_yarp(path: str | Path, columns: Sequence[Column] | None = None,
               units: Mapping[str, str] | None = None) -> Demonstration:
     """A YARP datadumper log `id timestamp values…`; value column 0 follows the timestamp.
 
-    Headerless columns are named `col0, col1, …` by their value index.
+    Columns are named and given units by the `names:` and `units:` lines of an `info.log`
+    beside the file (as the recorder writes it), else `col0, col1, …` by value index.
     """
-    return _headerless(Path(path), 2, columns, units)
+    log = read_yarp_log(path)
+    return _demonstration(log.source, log.t, log.values, log.features, columns, units)
 
 
 def read_lab(path: str | Path, columns: Sequence[Column] | None = None,
              units: Mapping[str, str] | None = None) -> Demonstration:
     """The lab recorder's headerless `t values…` file; value column 0 follows the time."""
-    return _headerless(Path(path), 1, columns, units)
+    path = Path(path)
+    t, values = _split(path, _read_numeric_rows(path), 1)
+    return _demonstration(path, t, values, _unnamed(values.shape[1]), columns, units)
 
 
 _UNIT = re.compile(r"^(?P<name>.*?)\s*\[(?P<unit>[^\]]*)\]\s*$")
@@ -317,9 +400,7 @@ def read_csv(path: str | Path, columns: Sequence[Column] | None = None) -> Demon
             raise DataError(f"{path}:{lineno}: {', '.join(bad_cols)} not finite")
         rows.append(values)
     data = np.array(rows)
-    cols = _pick(path, names, columns)
-    features = tuple(Feature(names[c], units[c]) for c in cols)
-    return Demonstration(data[:, 0], data[:, [1 + c for c in cols]], features, str(path))
+    return _demonstration(path, data[:, 0], data[:, 1:], tuple(map(Feature, names, units)), columns)
 
 
 def _detect(path: Path, probe: int = 20) -> FileFormat:

@@ -5,7 +5,7 @@ import pytest
 
 from shared.cgda.data import (DataError, DataWarning, Demonstration, DemonstrationSet, Feature,
                               align_streams, parse_columns, read_demonstration,
-                              read_demonstrations)
+                              read_demonstrations, read_yarp_log)
 from shared.cgda.dmf import DemonstrationSelector, FeatureSelector
 from shared.cgda.generalization import Generalizer
 from shared.cgda.synthetic import block_moving
@@ -113,3 +113,50 @@ def test_aligned_streams_without_defects_raise_no_warning():
         warnings.simplefilter("error")
         merged = align_streams({"a": a, "b": b})
     assert merged.values.shape[1] == 2
+
+
+def _recorded(folder, demo, names: str, units: str):
+    """A demonstration as the recorder leaves it: data.log and an info.log beside it."""
+    folder.mkdir(parents=True)
+    data = write_yarp(folder / "data.log", demo.select(demo.feature_names[:3]))
+    (folder / "info.log").write_text(f"Type: Bottle;\n[1.0] tracker/red/features [connected]\n"
+                                     f"key: tracker/red/features\nschema: cgda.Features/1\nobject: red\n"
+                                     f"names: {names}\nunits: {units}\n[2.0] tracker/red/features "
+                                     f"[disconnected]\nsamples: {len(demo.t)}\n")
+    return data
+
+
+def test_yarp_logs_take_names_and_units_from_the_info_log_beside_them(tmp_path, demo):
+    data = _recorded(tmp_path / "001", demo, "x y z", "mm mm mm")
+    read = read_demonstration(data)
+    assert read.feature_names == ("x", "y", "z") and [f.unit for f in read.features] == ["mm"] * 3
+    np.testing.assert_allclose(read.values, demo.values[:, :3], atol=1e-6)
+    by_index = read_demonstration(data, "yarp", parse_columns("2,0"))
+    by_name = read_demonstration(data, "yarp", parse_columns("z,x"))
+    assert by_index.feature_names == by_name.feature_names == ("z", "x")
+    np.testing.assert_array_equal(by_index.values, by_name.values)
+    with pytest.raises(DataError, match=r"no column named 'col0'; columns are \['x', 'y', 'z'\]"):
+        read_demonstration(data, "yarp", ["col0"])
+    log = read_yarp_log(data)
+    assert (log.info["key"], log.info["object"], log.info["samples"]) == ("tracker/red/features", "red",
+                                                                          str(len(demo.t)))
+
+
+def test_an_info_log_that_does_not_fit_its_data_is_named(tmp_path, demo):
+    data = _recorded(tmp_path / "001", demo, "x y", "mm mm")
+    with pytest.raises(DataError, match=r"001/info\.log: 2 names / 2 units for 3 value columns in .*001/data\.log"):
+        read_demonstration(data)
+
+
+def test_a_cut_last_line_is_dropped_with_a_warning_but_a_bad_whole_line_is_refused(tmp_path):
+    path = tmp_path / "d.log"
+    path.write_text("0 1.0 5 6\n1 1.5 6 7\n2 2.0 7 8\n3 2.5 8")                # a crash while writing line 4
+    with pytest.warns(DataWarning, match=r"d\.log:4: last line is cut short"):
+        assert read_demonstration(path).values.tolist() == [[5, 6], [6, 7], [7, 8]]
+    path.write_text("0 1.0 5 6\n1 1.5 6 7\n2 2.0 7 8")                         # whole, only no end of line
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert len(read_demonstration(path).t) == 3
+    path.write_text("0 1.0 5 6\n1 1.5 6 7\n3 2.5 8\n")
+    with pytest.raises(DataError, match=r"d\.log:3: 3 columns, but line 1 has 4"):
+        read_demonstration(path)

@@ -74,5 +74,8 @@ def test_record_demos_app_end_to_end_then_cgda_learn(tmp_path: Path) -> None:
                             str(tmp_path / "lib"), "--json"], cwd=ROOT, capture_output=True, text=True, timeout=60)
     assert learn.returncode == 0, learn.stderr
     model = json.loads(learn.stdout)
+    scored = [f["name"] for f in model["provenance"]["feature_scores"]]
+    assert scored and set(scored) <= {"x", "y", "z"}                   # named by the info.log, not col0…
+    assert model["features"] and all(f["name"] in scored and f["unit"] == "mm" for f in model["features"])
     assert (tmp_path / "lib" / "clean.json").is_file()
     assert [d["name"] for d in model["provenance"]["discarded_demonstrations"]] == [str(files[2])]

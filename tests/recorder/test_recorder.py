@@ -10,8 +10,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from modules.recorder.playback import PlaybackError, Schedule, read_demonstration
+from modules.recorder.playback import Schedule, read_demonstration
 from shared.bus import messages as msg
+from shared.cgda.data import DataError, DataWarning
 from shared.cgda.data import read_demonstration as cgda_read
 from tests.support import wait_until
 
@@ -57,6 +58,7 @@ def test_record_replay_record_gives_identical_values(bus, tmp_path: Path) -> Non
     assert "Type: Bottle;" in info and "names: x y z" in info and "invalid: 4" in info
     demo = cgda_read(data)                                          # what `cgda learn` reads, as it is
     assert demo.values.shape == (36, 3)
+    assert demo.feature_names == ("x", "y", "z") and {f.unit for f in demo.features} == {"mm"}
 
     # replay at 4× onto the same keys into a second recorder
     bus.spawn("-m", "modules.recorder", "--name", "again", "--key", "tracker/*/features", "--key",
@@ -140,13 +142,26 @@ def test_player_reads_cut_logs_and_refuses_broken_ones(tmp_path: Path) -> None:
     stream = tmp_path / "demo" / "s"
     stream.mkdir(parents=True)
     (stream / "data.log").write_text("0 1.0 5\n1 1.5 6\n2 2.0 7\n3 2.")       # a crash cut the last line
-    (s,) = read_demonstration(tmp_path / "demo")
+    with pytest.warns(DataWarning, match=r"data.log:4: last line is cut short"):
+        (s,) = read_demonstration(tmp_path / "demo")
     assert s.key == "s" and s.values[:, 0].tolist() == [5, 6, 7]
+    assert s.message(0).names == ["col0"] and s.message(2).stamp == 2.0
     schedule = Schedule([s], speed=2.0)
     assert schedule.due(0.0) == [(0, 0)] and schedule.due(0.3) == [(0, 1)] and schedule.due(9) == [(0, 2)]
     assert schedule.finished
+    arm = tmp_path / "demo" / "arm"                     # one sample is enough to replay; info.log names it
+    arm.mkdir()
+    (arm / "data.log").write_text("7 3.0 10 -20\n")
+    (arm / "info.log").write_text("Type: Bottle;\n[1.0] teo/leftArm/state [connected]\nkey: teo/leftArm/state\n"
+                                  "schema: cgda.JointState/1\nobject: \nnames: j0 j1\nunits: deg deg\n")
+    with pytest.warns(DataWarning):
+        streams = read_demonstration(tmp_path / "demo")
+    joint = streams[0].message(0)
+    assert [s.key for s in streams] == ["teo/leftArm/state", "s"] and streams[0].object == "arm"
+    assert isinstance(joint, msg.JointState) and joint.names == ["j0", "j1"] and joint.stamp == 3.0
+    assert joint.position.tolist() == [10, -20]
     (stream / "data.log").write_text("0 1.0 5\n1 1.5 x\n")
-    with pytest.raises(PlaybackError, match=r"data.log:2: not a line of numbers"):
+    with pytest.raises(DataError, match=r"data.log:2: 'x' is not a number"):
         read_demonstration(tmp_path / "demo")
-    with pytest.raises(PlaybackError, match="give the demonstration number"):
+    with pytest.raises(DataError, match="give the demonstration number"):
         read_demonstration(tmp_path / "nothing-here")
