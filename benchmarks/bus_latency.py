@@ -165,25 +165,23 @@ def count_images(endpoint: str) -> None:
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--rounds", type=int, default=2000)
+    p.add_argument("--repeats", type=int, default=4)
     p.add_argument("--image-seconds", type=float, default=10.0)
     p.add_argument("--serve", nargs=2, metavar=("KIND", "ENDPOINT"), help=argparse.SUPPRESS)
     args = p.parse_args()
     if args.serve:
         {"raw": pong_raw, "ours": pong_ours, "images": count_images}[args.serve[0]](args.serve[1])
         return
-    results = {}
-    for label, fn in (("raw", measure_raw), ("ours", measure_ours), ("raw2", measure_raw), ("ours2", measure_ours)):
-        results[label] = fn(f"tcp/127.0.0.1:{free_port()}", args.rounds)
-    raw_rtt = results["raw"][0] + results["raw2"][0]
-    our_rtt = results["ours"][0] + results["ours2"][0]
-    raw_rpc = results["raw"][1] + results["raw2"][1]
-    our_rpc = results["ours"][1] + results["ours2"][1]
-    (r50, r99), (o50, o99) = percentiles(raw_rtt), percentiles(our_rtt)
-    (q50, q99), (c50, c99) = percentiles(raw_rpc), percentiles(our_rpc)
-    print(f"1 kB pub/sub RTT, µs   raw p50 {r50:7.1f} p99 {r99:7.1f} | ours p50 {o50:7.1f} p99 {o99:7.1f}"
-          f" | ratio p50 {o50 / r50:.2f} p99 {o99 / r99:.2f}")
-    print(f"RPC round trip, µs     raw p50 {q50:7.1f} p99 {q99:7.1f} | ours p50 {c50:7.1f} p99 {c99:7.1f}"
-          f" | ratio p50 {c50 / q50:.2f} p99 {c99 / q99:.2f}")
+    runs: dict[str, list[tuple[list[float], list[float]]]] = {"raw": [], "ours": []}
+    for _ in range(args.repeats):      # interleaved, so both sides see the same machine load
+        runs["raw"].append(measure_raw(f"tcp/127.0.0.1:{free_port()}", args.rounds))
+        runs["ours"].append(measure_ours(f"tcp/127.0.0.1:{free_port()}", args.rounds))
+    for what, index in (("1 kB pub/sub RTT", 0), ("RPC round trip  ", 1)):
+        raw = [percentiles(r[index]) for r in runs["raw"]]
+        ours = [percentiles(r[index]) for r in runs["ours"]]
+        (r50, r99), (o50, o99) = np.median(raw, axis=0), np.median(ours, axis=0)
+        print(f"{what}, µs  raw p50 {r50:7.1f} p99 {r99:7.1f} | ours p50 {o50:7.1f} p99 {o99:7.1f}"
+              f" | ratio p50 {o50 / r50:.2f} p99 {o99 / r99:.2f}  (median of {args.repeats} interleaved runs)")
     rate, sent, received = image_stream(args.image_seconds)
     print(f"640×480×3 images       {rate:.1f} Hz received over {args.image_seconds:g} s;"
           f" sent {sent}, received {received}, dropped {sent - received}")
