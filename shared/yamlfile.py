@@ -79,7 +79,7 @@ def locate(tree: Any, loc: Loc, item_key: str | None = None) -> Location:
 
     The line is that of the deepest node along `loc` that is in the file: a missing field gives
     the line of the mapping that lacks it, and the top of the file when nothing matches.
-    pydantic's union tags (`list[str]`, `function-after[...]`) are not fields and are left out.
+    pydantic's union tags (`list[str]`, `str`, `function-after[...]`) are not fields and are left out.
     Sequence items are `[i]`, or with `item_key` the value of that key when the item has it
     (`modules.sim` rather than `modules[0]`), which stays right when items are reordered.
     """

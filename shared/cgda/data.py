@@ -290,9 +290,9 @@ def _split(path: Path, rows: np.ndarray, skip: int) -> tuple[np.ndarray, np.ndar
     return rows[:, skip - 1], rows[:, skip:]
 
 
-def _unnamed(width: int) -> tuple[Feature, ...]:
+def _column_names(width: int) -> list[str]:
     """Headerless columns are named by their value index, the same at learning and recognition."""
-    return tuple(Feature(f"col{i}") for i in range(width))
+    return [f"col{i}" for i in range(width)]
 
 
 INFO_FILE = "info.log"
@@ -339,7 +339,7 @@ def read_yarp_log(path: str | Path) -> YarpLog:
     t, values = _split(path, _read_numeric_rows(path), 2)
     info = read_info(path)
     width = values.shape[1]
-    names = info.get("names", "").split() or [f.name for f in _unnamed(width)]
+    names = info.get("names", "").split() or _column_names(width)
     units = info.get("units", "").split() or [""] * width
     if len(names) != width or len(units) != width:
         raise DataError(f"{path.parent / INFO_FILE}: {len(names)} names / {len(units)} units for "
@@ -363,7 +363,7 @@ def read_lab(path: str | Path, columns: Sequence[Column] | None = None,
     """The lab recorder's headerless `t values…` file; value column 0 follows the time."""
     path = Path(path)
     t, values = _split(path, _read_numeric_rows(path), 1)
-    return _demonstration(path, t, values, _unnamed(values.shape[1]), columns, units)
+    return _demonstration(path, t, values, tuple(map(Feature, _column_names(values.shape[1]))), columns, units)
 
 
 _UNIT = re.compile(r"^(?P<name>.*?)\s*\[(?P<unit>[^\]]*)\]\s*$")
