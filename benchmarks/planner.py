@@ -18,7 +18,7 @@ without improvement) and CMA-ES (pycma, IPOP restarts), the same ε and evaluati
 evolution. ERT = all evaluations spent / successful runs (COCO's expected running time).
 Targets: ERT(GA) / ERT(CMA-ES) ≥ 5; 2 workers ≥ 1.6× the rollout throughput of 1.
 
-    python benchmarks/planner.py [--seeds 5] [--batch 64]
+    python benchmarks/planner.py [--seeds 5] [--batch 64 256]
 """
 from __future__ import annotations
 
@@ -175,7 +175,8 @@ def ratio_text(ga: float, cma: float) -> str:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--seeds", type=int, default=5)
-    parser.add_argument("--batch", type=int, default=64, help="trajectories per rollout batch (throughput)")
+    parser.add_argument("--batch", type=int, nargs="+", default=[64, 256],
+                        help="trajectories per rollout batch (throughput)")
     args = parser.parse_args()
     workers = Workers()
     try:
@@ -209,10 +210,12 @@ def main() -> None:
                 print(f"{task.name:<22} {task.strategy:<10} {label:<12} {r['ok']:>2}/{args.seeds:<2} "
                       f"{f'{int(np.median(ev))} [{ev.min()}-{ev.max()}]':>24} {r['ert']:>8.0f} {r['wall']:>9.2f}  "
                       + (f"{ratio[0]:>10} {ratio[1]:>11}" if last else ""))
-        one, two = throughput(workers.node, workers, args.batch, PAINT_SCENE)
-        print(f"\nrollout throughput, PAINT trajectories of 16 points, batches of {args.batch}: "
-              f"1 worker {one:.0f}/s, 2 workers {two:.0f}/s, ratio {two / one:.2f}x (target >= 1.6x) "
-              f"on {os.cpu_count()} cores")
+        print()
+        for batch in args.batch:
+            one, two = throughput(workers.node, workers, batch, PAINT_SCENE)
+            print(f"rollout throughput, PAINT trajectories of 16 points, batches of {batch}: "
+                  f"1 worker {one:.0f}/s, 2 workers {two:.0f}/s, ratio {two / one:.2f}x (target >= 1.6x) "
+                  f"on {os.cpu_count()} cores")
         for task, (ert, wall), value in ratios:
             print(f"{task.name} / {task.strategy}: ERT(GA) / ERT(CMA-ES) = {ert} (wall time {wall}); "
                   f"target >= 5x: {'met' if value >= 5 else 'NOT met'}")
