@@ -1,9 +1,18 @@
 # PAINT (thesis ch. 7.3.2 / 7.4.2): a 4×4 wall of 0.2 m squares in front of TEO's right arm.
 # A square turns painted when the right tool point, or the marker it holds, comes within
 # 0.12 m of the square's centre. Positions are in TEO's root (waist) frame, metres.
+#
+# Placement: the lab model's grid (x = 0.6 m, y from −0.8 m, z ∈ {0.32 … 0.92} m) taken
+# literally in this root frame leaves the top-right squares out of the right arm's reach
+# (square 12's centre 0.18 m from the closest tool point, 0.15 m from the marker's). Here the
+# lab's y columns and 0.2 m pitch are kept, the wall is 0.1 m nearer (x = 0.5 m) and its rows
+# are centred on the right shoulder's height (z 0.18 … 0.78 m around 0.48 m; the shoulder is
+# at 0.498 m). IK then puts the marker on every centre (the tool point within 0.03 m), and
+# within 0.04 m of every centre with only joints 0, 1 and 3 moving (the others at zero):
+# tests/sim/test_scene.py checks each square.
 robot: teo
 wall:
-  origin: [0.6, -0.8, 0.32]   # centre of square 0: bottom row, column furthest to the right
+  origin: [0.5, -0.8, 0.18]   # centre of square 0: bottom row, column furthest to the right
   rows: 4
   cols: 4
   square: 0.2

@@ -1,10 +1,12 @@
 """Scene files and the paint rule (pure parts, no DART)."""
+import dataclasses
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 from modules.dart_sim.scene import PaintWall, SceneError, WallSpec, load_scene
+from shared.robot import fk, ik, load_robot
 
 
 @pytest.mark.parametrize("name", ["paint_wall", "clean", "blocks"])
@@ -85,3 +87,33 @@ def test_painting_a_batch_equals_painting_each_copy_on_its_own() -> None:
         assert orders[b] == alone.order and orders[b][:2] == [10, 5]
         np.testing.assert_array_equal(percent[b], pct)
     assert len({tuple(o) for o in orders}) > 1               # the copies really differ
+
+
+def _painting_point(scene) -> tuple[str, object]:
+    """The painting arm of a scene and that arm with its tool point moved to the object it holds."""
+    held = next(o for o in scene.objects if o.attached_to)
+    arm = load_robot(scene.robot).part(held.attached_to)
+    grip = np.eye(4)
+    grip[:3, 3] = held.grip
+    return held.attached_to, dataclasses.replace(arm, tool=arm.tool @ grip)
+
+
+@pytest.mark.parametrize("joints, tolerance", [(range(6), 0.01), ((0, 1, 3), 0.05)])
+def test_every_square_of_the_paint_wall_is_reachable_by_the_painting_arm(joints, tolerance) -> None:
+    scene = load_scene("paint_wall")
+    name, brush = _painting_point(scene)
+    assert name == "rightArm"
+    # joints outside `joints` held at zero, as a planner evolving only those joints has them
+    brush = dataclasses.replace(brush, joints=tuple(
+        j if i in joints else dataclasses.replace(j, lower=0.0, upper=0.0) for i, j in enumerate(brush.joints)))
+    wall = PaintWall(scene.wall)
+    for square, centre in enumerate(wall.centres):
+        target = np.eye(4)
+        target[:3, 3] = centre
+        q = ik(brush, target, orientation_weight=0.0).q_deg
+        assert ((q >= brush.lower) & (q <= brush.upper)).all()
+        point = fk(brush, q)[:3, 3]
+        assert np.linalg.norm(point - centre) <= tolerance, f"square {square}: {np.linalg.norm(point - centre):.3f} m"
+        wall.reset()
+        wall.paint_path(point[None, None])
+        assert wall.order == [square]                   # that square alone: the wall can be painted in order
