@@ -1,5 +1,5 @@
 """Real-time factor of the dynamic simulation with both arms servoing, against a bare DART
-World.step() loop of the same skeleton; and the camera frame rate with the right arm in view,
+World.step() loop of the same skeleton (its servo actuators holding still); and the camera frame rate with the right arm in view,
 with the static layer cached against casting every primitive each frame, in the same run."""
 from __future__ import annotations
 
@@ -28,16 +28,19 @@ def main() -> None:
     world = SimWorld(robot, scene)
     for part in ("leftArm", "rightArm"):
         world.command(part, "pos", np.array([-30.0, 10.0 if part == "leftArm" else -10.0, 10, 40, 0, 0]))
-    steps = 3000
-    t = time.perf_counter()
-    world.step(steps)
-    ours = time.perf_counter() - t
+    # baseline: the same world with DART's servo actuators holding still and no Python in the loop
     bare = SimWorld(robot, scene).world
-    t = time.perf_counter()
-    for _ in range(steps):
-        bare.step()
-    base = time.perf_counter() - t
-    sim_s = steps * world.world.getTimeStep()
+    chunk, rounds = 500, 6
+    ours = base = 0.0
+    for _ in range(rounds):                                # interleaved, so load hits both alike
+        t = time.perf_counter()
+        world.step(chunk)
+        ours += time.perf_counter() - t
+        t = time.perf_counter()
+        for _ in range(chunk):
+            bare.step(False)
+        base += time.perf_counter() - t
+    sim_s = rounds * chunk * world.world.getTimeStep()
     print(f"dynamics, both arms servoing: our world {sim_s / ours:6.2f}× real time; bare World.step "
           f"{sim_s / base:6.2f}× (our overhead ×{ours / base:.2f})")
 

@@ -320,9 +320,8 @@ class SimWorld:
         """Every visual primitive shape of robot and scene, posed in the root frame, for the camera."""
         out = []
         for f, kind, size, static in self._shapes:
-            rgb = np.rint(np.asarray(f.getVisualAspect().getRGB()) * 255).astype(int)
-            out.append(Primitive(kind, size, f.getWorldTransform().matrix(),
-                                 (int(rgb[0]), int(rgb[1]), int(rgb[2])), static))
+            r, g, b = (int(c) for c in np.rint(np.asarray(f.getVisualAspect().getRGB()) * 255))
+            out.append(Primitive(kind, size, f.getWorldTransform().matrix(), (r, g, b), static))
         return out
 
     def camera_mount(self) -> np.ndarray | None:
