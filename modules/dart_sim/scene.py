@@ -10,10 +10,9 @@ from pathlib import Path
 from typing import Annotated, Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
-from ruamel.yaml import YAML
-from ruamel.yaml.comments import CommentedBase
-from ruamel.yaml.error import YAMLError
+from pydantic import BaseModel, ConfigDict, Field, field_validator
+
+from shared.yamlfile import YamlFileError, read_yaml, validate
 
 SCENES_DIR = Path(__file__).resolve().parents[2] / "apps" / "scenes"
 
@@ -22,7 +21,7 @@ Colour = tuple[Annotated[int, Field(ge=0, le=255)], Annotated[int, Field(ge=0, l
                Annotated[int, Field(ge=0, le=255)]]
 
 
-class SceneError(ValueError):
+class SceneError(YamlFileError):
     """A scene file that cannot be used; the message names the file, line and field."""
 
 
@@ -93,39 +92,13 @@ class SceneSpec(_Spec):
         return v
 
 
-def _line_of(doc: object, loc: tuple) -> int | None:
-    """1-based line of the deepest YAML node on `loc` that ruamel kept a position for."""
-    line = None
-    node = doc
-    for key in loc:
-        if not isinstance(node, CommentedBase):
-            break
-        try:
-            line = (node.lc.key(key) if isinstance(node, dict) else node.lc.item(key))[0] + 1
-            node = node[key]
-        except (KeyError, IndexError, TypeError):
-            break
-    return line
-
-
 def load_scene(source: str | Path) -> SceneSpec:
     """Reads a scene by name (apps/scenes/<name>.yaml) or path; errors name file, line and field."""
     path = Path(source)
     if not path.suffix:
         path = SCENES_DIR / f"{source}.yaml"
-    try:
-        doc = YAML(typ="rt").load(path.read_text())
-    except OSError as e:
-        raise SceneError(f"{path}: cannot read scene: {e.strerror}") from None
-    except YAMLError as e:
-        raise SceneError(f"{path}: not valid YAML: {e}") from None
-    try:
-        return SceneSpec.model_validate(doc if doc is not None else {})
-    except ValidationError as e:
-        first = e.errors()[0]
-        where = ".".join(str(k) for k in first["loc"]) or "(top level)"
-        line = _line_of(doc, first["loc"])
-        raise SceneError(f"{path}:{line if line else '?'}: {where}: {first['msg']}") from None
+    tree = read_yaml(path, SceneError)
+    return validate(SceneSpec, tree if tree is not None else {}, path, SceneError, item_key="name")
 
 
 class PaintWall:

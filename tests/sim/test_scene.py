@@ -20,10 +20,10 @@ def test_bad_scene_names_file_line_and_field(tmp_path: Path) -> None:
     bad = tmp_path / "bad.yaml"
     bad.write_text("robot: teo\nobjects:\n  - name: a\n    shape: box\n    size: [0.1, 0.1]\n"
                    "    colour: [1, 2, 3]\n")
-    with pytest.raises(SceneError, match=r"bad\.yaml:5: objects\.0\.size: .*3 positive"):
+    with pytest.raises(SceneError, match=r"bad\.yaml:5: objects\.a\.size: .*3 positive"):
         load_scene(bad)
     bad.write_text("robot: teo\nwall:\n  rows: 4\n  colour: [300, 0, 0]\n")
-    with pytest.raises(SceneError, match=r"bad\.yaml:4: wall\.colour\.0"):
+    with pytest.raises(SceneError, match=r"bad\.yaml:4: wall\.colour\[0\]"):
         load_scene(bad)
     bad.write_text("robot: [teo\n")
     with pytest.raises(SceneError, match="not valid YAML"):
