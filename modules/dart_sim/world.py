@@ -6,7 +6,9 @@ damping. A position setpoint is a velocity servo (DART's SERVO actuator, bounded
 peak torque) commanding v = clip(gain·error, ±max velocity), as a drive's profile position mode.
 DART integrates every 1 ms with the actuator commands held; the Python position loop and the
 paint check run every `CONTROL_STEPS` steps (200 Hz, like a drive's position loop over its fast
-inner loop), which keeps a real-time world cheap enough to leave the CPU to the camera.
+inner loop), which keeps a real-time world cheap enough to leave the CPU to the camera. At the
+arm's top joint speeds the hand moves under 12 mm in 5 ms, so a pass that comes within 0.12 m
+of a square's centre is missed only when it grazes that circle by less than 0.2 mm.
 Scene objects are DART SimpleFrames; attaching one re-parents it to a hand's tool body.
 """
 from __future__ import annotations
