@@ -5,7 +5,8 @@ positions, the wall's geometry) and never touches the live simulation. Each traj
 from the snapshot pose with a clean wall; between consecutive points the arm moves by linear
 joint interpolation (`substeps` samples per segment), and the wall is painted along the way.
 Tool points come from the numpy DH chain (`shared.robot.fk_batch`, vectorized over the whole
-batch) when it matches the DART skeleton, else from a clone of the DART skeleton.
+batch) when it matches the DART skeleton, else from a clone of the DART skeleton; the wall is
+painted for the whole batch at once (`PaintWall.paint_batch`, the live world's rule).
 """
 from __future__ import annotations
 
@@ -91,7 +92,8 @@ class DHKinematics:
 
 def _offset_points(poses: np.ndarray, offsets) -> np.ndarray:
     """(N, M, 3): M tool-frame offsets seen from the root at N tool poses (N, 4, 4)."""
-    return poses[:, None, :3, 3] + np.einsum("nij,mj->nmi", poses[:, :3, :3], np.asarray(offsets, float).reshape(-1, 3))
+    offsets = np.asarray(offsets, float).reshape(-1, 3)
+    return poses[:, None, :3, 3] + np.einsum("nij,mj->nmi", poses[:, :3, :3], offsets)
 
 
 def choose_kinematics(skeleton: dart.dynamics.Skeleton, robot: Robot, samples: int = 50,
@@ -125,8 +127,10 @@ class Rollout:
         # brush (offset 0) and, when it differs, the feature (offset 1), at the start pose too
         held = next((o for o, p in snap.held.items() if p == req.part), None)
         feature = req.feature or held or "tool"
-        offsets = [snap.grips[held] if held else (0.0, 0.0, 0.0)] + [(0.0, 0.0, 0.0)] * (feature == "tool" and held is not None)
-        points = self.kin.tool_points(req.part, np.concatenate([start[None], path.reshape(-1, part.dof)]), offsets)
+        brush_offset = snap.grips[held] if held else (0.0, 0.0, 0.0)
+        offsets = [brush_offset, (0.0, 0.0, 0.0)] if feature == "tool" and held else [brush_offset]
+        q = np.concatenate([start[None], path.reshape(-1, part.dof)])
+        points = self.kin.tool_points(req.part, q, offsets)                       # (1 + B·T·S, M, 3)
         brush = points[1:, 0].reshape(B, T, req.substeps, 3)
         if feature in ("tool", held):
             xyz = points[1:, -1].reshape(B, T, req.substeps, 3)[:, :, -1]
@@ -135,7 +139,8 @@ class Rollout:
         painted, order = np.zeros((B, T)), [[] for _ in range(B)]
         if snap.wall is not None:
             moving = np.concatenate([np.broadcast_to(points[0, 0], (B, 1, 3)), brush.reshape(B, -1, 3)], axis=1)
-            percent, order = PaintWall(snap.wall).paint_batch(moving[:, :, None], self._other_painters(req.part, snap))
+            still = self._other_painters(req.part, snap)
+            percent, order = PaintWall(snap.wall).paint_batch(moving[:, :, None], still)
             painted = percent[:, 1:].reshape(B, T, req.substeps)[:, :, -1]
         return RolloutReply(xyz=np.ascontiguousarray(xyz) * 1000.0, painted=painted, order=order,
                             feature=feature)
