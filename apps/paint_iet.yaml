@@ -15,12 +15,12 @@ main: planner
 modules:
   - id: sim
     module: dart_sim
-    parameters: {scene: modules/cgda_planner/scenes/paint_wall_reach.yaml, no-camera: true}
+    parameters: {scene: apps/scenes/paint_wall.yaml, no-camera: true}
     ready: {keys: [teoSim/hw/rightArm/state], timeout: 30}
     stop_timeout: 3
   - id: worker
     module: dart_sim
-    parameters: {scene: modules/cgda_planner/scenes/paint_wall_reach.yaml, worker: true}
+    parameters: {scene: apps/scenes/paint_wall.yaml, worker: true}
     ready: {queryables: [teoSim/rollout/worker], timeout: 30}
     stop_timeout: 3
   - id: control
@@ -33,7 +33,7 @@ modules:
     module: cgda_planner
     needs: [sim, worker, control]
     parameters:
-      scene: modules/cgda_planner/scenes/paint_wall_reach.yaml
+      scene: apps/scenes/paint_wall.yaml
       library: runs/library
       runs: runs
       demos: paint

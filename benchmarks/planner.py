@@ -49,7 +49,7 @@ from shared.cgda.execution import Execution                           # noqa: E4
 from shared.cgda.generalization import GeneralizedAction, learn       # noqa: E402
 from shared.robot import load_robot                                   # noqa: E402
 
-PAINT_SCENE = "modules/cgda_planner/scenes/paint_wall_reach.yaml"
+PAINT_SCENE = "apps/scenes/paint_wall.yaml"
 PAINT_ORDER = [0, 1, 2, 3, 7, 6, 5, 4, 8, 9, 10, 11, 15, 14, 13, 12]
 CLEAN_CENTRE = [633.0, 533.0, 456.0]
 JOINTS = [0, 1, 3]

@@ -10,7 +10,7 @@ import pytest
 from modules.cgda_planner import demonstrations
 from modules.dart_sim.scene import load_scene
 
-SCENE = "modules/cgda_planner/scenes/paint_wall_reach.yaml"
+SCENE = "apps/scenes/paint_wall.yaml"
 ORDER = [0, 1, 2, 3]
 
 

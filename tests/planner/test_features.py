@@ -48,8 +48,8 @@ def test_rollout_features_follow_the_squares_painted(paint_world):
             np.testing.assert_allclose(F[b, t, 1:3], fm.painted_centroid(reply.order[b][:n]))
             painted_some += n > 0
     assert painted_some > 0                      # the sample is not all misses
-    # nothing painted: the wall's centre
-    np.testing.assert_allclose(fm.painted_centroid([]), [-500.0, 620.0])
+    # nothing painted: the wall's centre (y, z in mm)
+    np.testing.assert_allclose(fm.painted_centroid([]), fm.wall.centres.mean(axis=0)[1:] * 1000)
 
 
 def test_learned_paint_action_carries_the_demonstrated_order(tmp_path, paint_world):
