@@ -2,7 +2,7 @@
 
 `SimRollouts` is the `evaluate(joint_trajectories[B, P, J]) -> features[B, P, F]` that
 `shared.cgda.execution.Execution` expects. Each call is one rollout request spread over every live
-simulator process (`spread_rollouts`), on this host or any other on the same Zenoh network, so
+simulator process (a `RolloutPool`), on this host or any other on the same Zenoh network, so
 adding a worker adds throughput. Every trajectory starts from the same `start` pose, so rollouts
 do not depend on where the live arm happens to be, and a resumed run sees the same world.
 """
@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from modules.dart_sim.rollout import RolloutRequest, spread_rollouts
+from modules.dart_sim.rollout import RolloutPool, RolloutRequest
 from shared.bus import Node
 
 from .features import FeatureMap
@@ -36,12 +36,15 @@ class SimRollouts:
     workers: set[str] = field(default_factory=set)
     last_orders: list[list[int]] = field(default_factory=list)   # squares painted, per trajectory of the last call
 
+    def __post_init__(self) -> None:
+        self._pool = RolloutPool(self.node, self.prefix, self.timeout)
+
     def __call__(self, trajectories: np.ndarray) -> np.ndarray:
         t0 = time.perf_counter()
         request = RolloutRequest(part=self.part, joints=list(self.joints),
                                  points=np.ascontiguousarray(trajectories, dtype=float),
                                  start=np.asarray(self.start, float), substeps=self.substeps)
-        reply = spread_rollouts(self.node, request, self.prefix, self.timeout)
+        reply = self._pool.run(request)
         self.rollouts += len(trajectories)
         self.seconds += time.perf_counter() - t0
         self.workers.update(reply.workers)

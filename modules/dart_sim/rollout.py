@@ -11,6 +11,7 @@ painted for the whole batch at once (`PaintWall.paint_batch`, the live world's r
 from __future__ import annotations
 
 import threading
+import time
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
@@ -198,34 +199,59 @@ def rollout_workers(node: Node, prefix: str = "teoSim") -> list[str]:
                   for k in info.get("keys", {}).get("rpc", []) if k.startswith(base))
 
 
+class RolloutPool:
+    """Spreads rollout batches over every live simulator worker, in parallel.
+
+    The worker list is looked up at most every `refresh` seconds (a lookup asks every module for
+    its keys, which costs more than a small batch), and at once when a worker stops answering,
+    so workers that join or leave are picked up while a search runs.
+    """
+
+    def __init__(self, node: Node, prefix: str = "teoSim", timeout: float = 30.0, refresh: float = 2.0) -> None:
+        self.node, self.prefix, self.timeout, self.refresh = node, prefix, timeout, refresh
+        self._workers: list[str] = []
+        self._looked_up = -float("inf")
+
+    def workers(self) -> list[str]:
+        if time.monotonic() - self._looked_up > self.refresh or not self._workers:
+            self._workers, self._looked_up = rollout_workers(self.node, self.prefix), time.monotonic()
+        return self._workers
+
+    def run(self, request: RolloutRequest) -> RolloutReply:
+        """The batch's replies joined in order. A chunk whose worker does not answer is retried
+        once on the next worker; a refused request (out of limits, wrong shape) raises RpcError
+        with the worker's message, as does having no worker."""
+        workers = self.workers()
+        if not workers:
+            raise RpcError(f"no live rollout workers under {self.prefix}/rollout/*")
+        chunks = [c for c in np.array_split(np.arange(len(request.points)), len(workers)) if c.size]
+
+        def one(i: int) -> RolloutReply:
+            part = msgspec.structs.replace(request, points=np.ascontiguousarray(request.points[chunks[i]]))
+            for key in (workers[i], workers[(i + 1) % len(workers)]):
+                try:
+                    reply = self.node.request(key, part, RolloutReply, timeout=self.timeout)
+                    reply.workers = [key]
+                    return reply
+                except RpcError as exc:
+                    error = exc
+                    if not str(exc).startswith("no module answers"):   # a refused request fails anywhere
+                        break
+                    self._looked_up = -float("inf")                    # look the workers up again
+            raise error
+
+        if len(chunks) == 1:
+            replies = [one(0)]
+        else:
+            with ThreadPoolExecutor(len(chunks)) as pool:
+                replies = list(pool.map(one, range(len(chunks))))
+        return RolloutReply(xyz=np.concatenate([r.xyz for r in replies]),
+                            painted=np.concatenate([r.painted for r in replies]),
+                            order=[o for r in replies for o in r.order], feature=replies[0].feature,
+                            workers=[w for r in replies for w in r.workers])
+
+
 def spread_rollouts(node: Node, request: RolloutRequest, prefix: str = "teoSim",
                     timeout: float = 30.0) -> RolloutReply:
-    """Splits the batch over all live rollout workers, in parallel, and joins the replies in order.
-
-    A chunk whose worker does not answer is retried once on the next worker; a refused request
-    (out of limits, wrong shape) raises RpcError with the worker's message, as does having no worker.
-    """
-    workers = rollout_workers(node, prefix)
-    if not workers:
-        raise RpcError(f"no live rollout workers under {prefix}/rollout/*")
-    chunks = [c for c in np.array_split(np.arange(len(request.points)), len(workers)) if c.size]
-
-    def one(i: int) -> RolloutReply:
-        part = msgspec.structs.replace(request, points=np.ascontiguousarray(request.points[chunks[i]]))
-        for key in (workers[i], workers[(i + 1) % len(workers)]):
-            try:
-                reply = node.request(key, part, RolloutReply, timeout=timeout)
-                reply.workers = [key]
-                return reply
-            except RpcError as exc:
-                error = exc
-                if not str(exc).startswith("no module answers"):   # a refused request fails anywhere
-                    break
-        raise error
-
-    with ThreadPoolExecutor(len(chunks)) as pool:
-        replies = list(pool.map(one, range(len(chunks))))
-    return RolloutReply(xyz=np.concatenate([r.xyz for r in replies]),
-                        painted=np.concatenate([r.painted for r in replies]),
-                        order=[o for r in replies for o in r.order], feature=replies[0].feature,
-                        workers=[w for r in replies for w in r.workers])
+    """One batch over the live workers; a caller with many batches keeps a RolloutPool."""
+    return RolloutPool(node, prefix, timeout).run(request)
