@@ -177,6 +177,7 @@ def main() -> None:
     parser.add_argument("--seeds", type=int, default=5)
     parser.add_argument("--batch", type=int, nargs="+", default=[64, 256],
                         help="trajectories per rollout batch (throughput)")
+    parser.add_argument("--throughput-only", action="store_true", help="skip the GA vs CMA-ES table")
     args = parser.parse_args()
     workers = Workers()
     try:
@@ -188,6 +189,8 @@ def main() -> None:
                  Task("CLEAN first 3 pts", "clean", "leftArm", clean, cf, "full", 3, 20.0, 20000),
                  Task("PAINT 16 squares", PAINT_SCENE, "rightArm", paint, pf, "iet", 16, 8.0, 5000),
                  Task("PAINT first 3 squares", PAINT_SCENE, "rightArm", paint, pf, "full", 3, 8.0, 20000)]
+        if args.throughput_only:
+            tasks = []
         print(f"{args.seeds} seeds per row; joints {JOINTS}; one dart_sim --worker; budget per evolution as listed\n")
         head = (f"{'task':<22} {'strategy':<10} {'optimizer':<12} {'ok':>5} {'evals median [min-max]':>24} "
                 f"{'ERT':>8} {'s/success':>9}  {'ERT GA/CMA':>10} {'time GA/CMA':>11}")
