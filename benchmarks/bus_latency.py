@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import socket
 import subprocess
 import sys
 import time
@@ -24,13 +23,8 @@ import zenoh
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from shared.bus import BusSettings, Node, Vocabulary, messages as m  # noqa: E402
+from shared.bus import BusSettings, Node, Vocabulary, free_endpoint, messages as m  # noqa: E402
 
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 def raw_config(listen: str | None, connect: str | None) -> zenoh.Config:
@@ -131,7 +125,7 @@ def measure_ours(endpoint: str, rounds: int) -> tuple[list[float], list[float]]:
 
 def image_stream(seconds: float) -> tuple[float, int, int]:
     """Publishes 640×480×3 frames at 30 Hz from this process; a second process counts them."""
-    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    endpoint = free_endpoint()
     counter = subprocess.Popen([sys.executable, __file__, "--serve", "images", endpoint],
                                stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
     try:
@@ -174,8 +168,8 @@ def main() -> None:
         return
     runs: dict[str, list[tuple[list[float], list[float]]]] = {"raw": [], "ours": []}
     for _ in range(args.repeats):      # interleaved, so both sides see the same machine load
-        runs["raw"].append(measure_raw(f"tcp/127.0.0.1:{free_port()}", args.rounds))
-        runs["ours"].append(measure_ours(f"tcp/127.0.0.1:{free_port()}", args.rounds))
+        runs["raw"].append(measure_raw(free_endpoint(), args.rounds))
+        runs["ours"].append(measure_ours(free_endpoint(), args.rounds))
     for what, index in (("1 kB pub/sub RTT", 0), ("RPC round trip  ", 1)):
         raw = [percentiles(r[index]) for r in runs["raw"]]
         ours = [percentiles(r[index]) for r in runs["ours"]]

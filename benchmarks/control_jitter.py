@@ -14,7 +14,6 @@ Prints the figures and their ratios to the raw round trip.
 from __future__ import annotations
 
 import argparse
-import socket
 import subprocess
 import sys
 import threading
@@ -29,13 +28,8 @@ import zenoh
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from shared.bus import BusSettings, Node, messages as msg  # noqa: E402
+from shared.bus import BusSettings, Node, free_endpoint, messages as msg  # noqa: E402
 
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 def percentiles(x: list[float] | np.ndarray) -> tuple[float, float]:
@@ -76,7 +70,7 @@ def main() -> None:
     parser.add_argument("--commands", type=int, default=200, help="console commands timed")
     args = parser.parse_args()
 
-    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    endpoint = free_endpoint()
     base = BusSettings(connect=(endpoint,), namespace=f"bench-{uuid.uuid4().hex[:8]}")
     router = Node("bench_router", replace(base, mode="router", listen=(endpoint,), connect=()), presence=False)
     env = {**__import__("os").environ, **base.to_env(), "PYTHONPATH": str(ROOT)}

@@ -31,7 +31,7 @@ from modules.camera_tracker.tracker import Tracker  # noqa: E402
 from modules.dart_sim.camera import DepthCamera, Primitive  # noqa: E402
 from modules.dart_sim.scene import CameraSpec  # noqa: E402
 from shared.bus import BusSettings, Node, messages as m  # noqa: E402
-from tests.support import free_port  # noqa: E402
+from shared.bus import free_endpoint  # noqa: E402
 
 
 def _at(x: float, y: float, z: float) -> np.ndarray:
@@ -81,7 +81,7 @@ def fps(fn, frames: int) -> float:
 
 def end_to_end(cam: DepthCamera, rgb: np.ndarray, depth: np.ndarray, cfg: TrackerConfig, rate: float,
                seconds: float) -> dict[str, float]:
-    endpoint, ns = f"tcp/127.0.0.1:{free_port()}", f"bench-{uuid.uuid4().hex[:8]}"
+    endpoint, ns = free_endpoint(), f"bench-{uuid.uuid4().hex[:8]}"
     settings = BusSettings(connect=(endpoint,), namespace=ns)
     router = Node("bench-router", BusSettings(mode="router", listen=(endpoint,), connect=(), namespace=ns),
                   presence=False)

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import itertools
 import os
-import socket
 import subprocess
 import sys
 import time
@@ -12,24 +11,19 @@ import uuid
 from pathlib import Path
 from typing import Iterator
 
-from shared.bus import BusSettings, Node
+from shared.bus import BusSettings, Node, free_endpoint
 
 ROOT = Path(__file__).resolve().parents[1]
 SHARED = ROOT.parent / "shared"
 _names = itertools.count()
 
 
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
 
 class Bus:
     """One isolated Zenoh network for one test: a router endpoint and a namespace."""
 
     def __init__(self) -> None:
-        self.endpoint = f"tcp/127.0.0.1:{free_port()}"
+        self.endpoint = free_endpoint()
         self.namespace = f"test-{uuid.uuid4().hex[:8]}"
         self.router = Node(f"router{next(_names)}", self.settings(mode="router", listen=(self.endpoint,),
                                                                     connect=()), presence=False)

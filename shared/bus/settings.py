@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 import os
+import socket
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
@@ -88,6 +89,13 @@ def open_session(settings: BusSettings) -> zenoh.Session:
         raise ConnectionError(
             f"cannot open a Zenoh session (listen {list(settings.listen)}, connect {list(settings.connect)}"
             f"{', namespace ' + settings.namespace if settings.namespace else ''}): {exc}") from exc
+
+
+def free_endpoint() -> str:
+    """A loopback TCP endpoint whose port is free right now: for a router of a test or a benchmark."""
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return f"tcp/127.0.0.1:{s.getsockname()[1]}"
 
 
 def split_endpoints(text: str) -> list[str]:

@@ -16,7 +16,8 @@ from prompt_toolkit.input import create_pipe_input
 from prompt_toolkit.output import DummyOutput
 
 from modules.console.repl import Console, prompt_session
-from tests.support import ROOT, Bus, free_port, wait_until
+from shared.bus import free_endpoint
+from tests.support import ROOT, Bus, wait_until
 
 pytestmark = pytest.mark.timeout(60)
 
@@ -67,7 +68,7 @@ def test_nobody_answering_or_a_bad_target_exits_2_saying_so(bus: Bus) -> None:
 
 
 def test_an_unreachable_router_exits_2_naming_the_endpoint(bus: Bus) -> None:
-    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    endpoint = free_endpoint()
     r = run(bus, "teoSim/leftArm", "--connect", endpoint, "-c", "get encs")
     assert r.returncode == 2 and "cannot open a Zenoh session" in r.stderr and endpoint in r.stderr
 

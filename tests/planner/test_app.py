@@ -14,7 +14,8 @@ import numpy as np
 import pytest
 from ruamel.yaml import YAML
 
-from tests.support import ROOT, free_port
+from shared.bus import free_endpoint
+from tests.support import ROOT
 
 pytestmark = pytest.mark.timeout(120)
 
@@ -22,7 +23,7 @@ pytestmark = pytest.mark.timeout(120)
 def reduced_app(tmp_path: Path, order: list[int]) -> Path:
     yaml = YAML()
     app = yaml.load((ROOT / "apps" / "paint_iet.yaml").read_text())
-    app["zenoh"] = {"listen": f"tcp/127.0.0.1:{free_port()}", "namespace": f"t{uuid.uuid4().hex[:8]}"}
+    app["zenoh"] = {"listen": free_endpoint(), "namespace": f"t{uuid.uuid4().hex[:8]}"}
     planner = next(m for m in app["modules"] if m["id"] == "planner")
     planner["parameters"].update({"order": order, "runs": str(tmp_path / "runs"),
                                   "library": str(tmp_path / "library")})

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import subprocess
+import uuid
 import sys
 from pathlib import Path
 
@@ -12,7 +13,7 @@ import pytest
 from ruamel.yaml import YAML
 
 from modules.demonstrator.actions import ACTIONS, RATE, demonstration
-from tests.support import free_port
+from shared.bus import free_endpoint
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -57,8 +58,8 @@ def test_record_demos_app_end_to_end_then_cgda_learn(tmp_path: Path) -> None:
     with (tmp_path / "app.yaml").open("w") as f:
         yaml.dump(app, f)
     cgda = [sys.executable, "-c", "from shared.cli import main; main()"]
-    run = subprocess.run([*cgda, "run", str(tmp_path / "app.yaml"), "--listen", f"tcp/127.0.0.1:{free_port()}",
-                          "--namespace", f"rec{free_port()}", "--run-dir", str(tmp_path / "run")],
+    run = subprocess.run([*cgda, "run", str(tmp_path / "app.yaml"), "--listen", free_endpoint(),
+                          "--namespace", f"rec{uuid.uuid4().hex[:8]}", "--run-dir", str(tmp_path / "run")],
                          cwd=ROOT, capture_output=True, text=True, timeout=80)
     assert run.returncode == 0, run.stdout[-3000:] + run.stderr[-2000:]
     files = sorted((tmp_path / "demos" / "clean").glob("*/tracker/marker/features/data.log"))

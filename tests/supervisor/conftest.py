@@ -3,7 +3,6 @@ the fly, real supervisor processes (ended at teardown) and a client session on t
 from __future__ import annotations
 
 import signal
-import socket
 import subprocess
 import sys
 import threading
@@ -14,16 +13,11 @@ from typing import Callable, Iterator
 
 import pytest
 
-from shared.bus import BusSettings, Node
+from shared.bus import BusSettings, Node, free_endpoint
 
 ROOT = Path(__file__).resolve().parents[2]
 COUNTER = Path(__file__).resolve().parent / "counter.py"
 
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 @dataclass(frozen=True)
@@ -41,7 +35,7 @@ class Bus:
 
 @pytest.fixture
 def bus() -> Bus:
-    return Bus(f"tcp/127.0.0.1:{free_port()}", f"t{uuid.uuid4().hex[:10]}")
+    return Bus(free_endpoint(), f"t{uuid.uuid4().hex[:10]}")
 
 
 def _counter(name: str, *flags: str) -> str:
