@@ -3,24 +3,31 @@
 Each `EmulatedIpos` is a canopen `LocalNode` serving `ipos.object_dictionary` (SDO server, NMT
 slave, heartbeat producer from 0x1017) plus what a real drive adds: the CiA 402 state machine on
 the controlword, a PDO engine (RPDOs written into the dictionary, TPDOs with transmission type
-1..240 sent on every SYNC and event-driven ones on change) and a motor model: in profile position
+1..240 sent on every SYNC, event-driven ones (254/255) when their payload changes and again after
+their event timer; inhibit times are not enforced) and a motor model: in profile position
 the shaft follows a trapezoidal profile (0x6081/0x6083), in profile velocity it ramps to 0x60FF,
 in CSP it follows 0x607A limited by 0x6080, in external torque the current follows 0x201C and the
 shaft stands still. Software limits 0x607D bound every motion. Faults can be injected
-(`inject_fault`, `stop_heartbeat`) to exercise the master's monitoring.
+(`inject_fault` sets FAULT and the motion error register 0x2000, `stop_heartbeat`) to exercise the
+master's monitoring; a fault reset (controlword bit 7) clears them.
+
+Beside each iPOS runs an `EmulatedCui`, TEO's absolute encoder on the joint (id + 100), reporting
+a configurable joint position, so a start-up can begin away from zero; the iPOS's own relative
+encoder powers up at 0 and only the master's copy (0x2081) makes the two agree.
 
 Run N drives in one process: `python -m modules.controller_manager.emulated_drive --channel X
---ids 21 22 23` (`--interface virtual` only reaches buses in the same process; use
-`udp_multicast` or a SocketCAN `vcan` channel to reach another process).
+--ids 21 22 23 --absolute 21=30 23=-20` (`--interface virtual` only reaches buses in the same
+process; use `udp_multicast` or a SocketCAN `vcan` channel to reach another process).
 """
 from __future__ import annotations
 
 import argparse
 import logging
 import signal
+import struct
 import threading
 import time
-from collections.abc import Sequence
+from collections.abc import Collection, Mapping, Sequence
 
 import canopen
 import numpy as np
@@ -71,11 +78,12 @@ class EmulatedIpos:
         self.position = float(position)      # counts
         self.velocity = 0.0                  # counts/s
         self.current = 0                     # drive current units
+        self.mer = self.der = 0              # motion / detailed error registers (0x2000 / 0x2002)
         self.pp_target = float(position)     # accepted profile-position target (counts)
         self._controlword = 0
         self._mode = 0
         self._last = time.monotonic()
-        self._last_status = -1
+        self._sent: dict[int, tuple[bytes, float]] = {}    # event TPDO n -> (payload, time sent)
         self.node.add_read_callback(self._on_read)
         self.node.add_write_callback(self._on_write)
         network.subscribe(SYNC_COB_ID, self._on_sync)
@@ -112,6 +120,11 @@ class EmulatedIpos:
             word |= SW_SETPOINT_ACK
         return word
 
+    @property
+    def msr(self) -> int:
+        """Manufacturer status register (high word of 0x1002): bit 0 set-up done, bit 15 fault."""
+        return 0x0001 | (0x8000 if self.state == "FAULT" else 0)
+
     def _on_read(self, index: int, subindex: int, od: object) -> int | None:
         with self._lock:
             self._advance()
@@ -120,7 +133,9 @@ class EmulatedIpos:
                     ipos.POSITION_INTERNAL: int(round(self.position)),
                     ipos.POSITION_ACTUAL: int(round(self.position)),
                     ipos.VELOCITY_ACTUAL: int(round(self.velocity * ipos.SAMPLING_PERIOD * ipos.FIXED_16_16)),
-                    ipos.TORQUE_ACTUAL: self.current}
+                    ipos.TORQUE_ACTUAL: self.current,
+                    ipos.MANUFACTURER_STATUS: self.msr << 16 | self.statusword,
+                    ipos.MOTION_ERROR: self.mer, ipos.DETAILED_ERROR: self.der}
             return live.get(index)
 
     def _on_write(self, index: int, subindex: int, od: canopen.objectdictionary.ODVariable,
@@ -143,6 +158,7 @@ class EmulatedIpos:
         rising = word & ~self._controlword
         if self.state == "FAULT" and rising & ipos.CW_FAULT_RESET:
             self.state = "SWITCH ON DISABLED"
+            self.mer = self.der = 0
         else:
             self.state = next_state(self.state, word)
         if (self.state == "OPERATION ENABLED" and self.mode == ipos.OPMODE["pos"]
@@ -211,31 +227,37 @@ class EmulatedIpos:
         return cob & 0x7FF, payload
 
     def _on_sync(self, can_id: int, data: bytearray, timestamp: float) -> None:
+        """Synchronous TPDOs; SYNC also paces the event timers of event-driven ones."""
         if self.node.nmt.state != "OPERATIONAL":
             return
         for n in range(4):
             if 1 <= self._get(0x1800 + n, 2) <= 240 and (frame := self._tpdo_payload(n)):
                 self.network.send_message(*frame)
+        self._send_event_tpdos(timers=True)
 
-    def _send_event_tpdos(self) -> None:
-        """Send event-driven TPDOs (types 254/255) when the statusword or mode changed."""
+    def _send_event_tpdos(self, timers: bool = False) -> None:
+        """Send event-driven TPDOs (types 254/255) whose payload changed, or (`timers`) whose
+        event timer (ms, 0 = off) ran out since they were last sent."""
         if self.node.nmt.state != "OPERATIONAL":
             return
-        with self._lock:
-            key = self.statusword << 8 | (self.mode & 0xFF)
-            if key == self._last_status:
-                return
-            self._last_status = key
+        now = time.monotonic()
         for n in range(4):
-            if self._get(0x1800 + n, 2) >= 254 and (frame := self._tpdo_payload(n)):
-                self.network.send_message(*frame)
+            if self._get(0x1800 + n, 2) < 254 or not (frame := self._tpdo_payload(n)):
+                continue
+            with self._lock:
+                last, sent = self._sent.get(n, (None, 0.0))
+                timer = self._get(0x1800 + n, 5) / 1000.0
+                if frame[1] == last and not (timers and timer and now - sent >= timer):
+                    continue
+                self._sent[n] = frame[1], now
+            self.network.send_message(*frame)
 
     # -- NMT and faults -----------------------------------------------------------------------
     def boot(self) -> None:
         """Power-on: boot-up message, then PRE-OPERATIONAL (heartbeat per 0x1017)."""
         with self._lock:
             self.state = "SWITCH ON DISABLED"
-            self._last_status = -1
+            self._sent.clear()
         self.node.nmt.send_command(0x81)
         self.node.nmt.send_command(0x80)
 
@@ -249,15 +271,19 @@ class EmulatedIpos:
             self._set(ipos.HEARTBEAT_TIME, 0)
             self.boot()
         elif command == 0x01:
-            self._last_status = -1
+            with self._lock:
+                self._sent.clear()
             self._send_event_tpdos()
 
-    def inject_fault(self, code: int = 0x2310) -> None:
-        """Drive fault (default: over-current): FAULT state, EMCY and a statusword TPDO."""
+    def inject_fault(self, code: int = 0x2310, mer: int = ipos.MER_OVER_CURRENT) -> None:
+        """Drive fault (default: over-current): FAULT state, motion error register `mer`, EMCY
+        `code` (none when 0) and the event TPDOs (status, error registers)."""
         with self._lock:
             self.state = "FAULT"
             self.velocity = 0.0
-        self.node.emcy.send(code, register=0x01)
+            self.mer |= mer
+        if code:
+            self.node.emcy.send(code, register=0x01)
         self._send_event_tpdos()
 
     def stop_heartbeat(self) -> None:
@@ -268,15 +294,47 @@ class EmulatedIpos:
         self.node.nmt.stop_heartbeat()
 
 
+class EmulatedCui:
+    """A CUI absolute-encoder board on the joint: answers polls with `degrees` (joint degrees,
+    settable), sent as the sensor sees it: negated when mounted `reverse`, in [0, 360).
+    Only TEO's pull mode is emulated; push start/stop commands are logged and left unanswered."""
+
+    def __init__(self, network: canopen.Network, can_id: int, degrees: float = 0.0,
+                 reverse: bool = False) -> None:
+        self.network, self.id = network, can_id
+        self.degrees, self.reverse = float(degrees), reverse
+        self.polls = 0
+        network.subscribe(can_id, self._on_command)
+
+    @property
+    def raw(self) -> float:
+        return (-self.degrees if self.reverse else self.degrees) % 360.0
+
+    def _on_command(self, can_id: int, data: bytearray, timestamp: float) -> None:
+        if not data:
+            return
+        if data[0] == ipos.CUI_POLL:
+            self.polls += 1
+            self.network.send_message(self.id + ipos.CUI_POLL_REPLY, struct.pack("<f", self.raw))
+        else:
+            log.debug("CUI %d: command %d not emulated (pull mode only)", self.id, data[0])
+
+
 class EmulatedDrives:
-    """N emulated drives sharing one python-can bus (context manager)."""
+    """N emulated drives sharing one python-can bus (context manager), each with its CUI.
+
+    `absolute`: joint degrees each drive's CUI reports (default 0); `cui_reverse`: drive ids whose
+    CUI is mounted reversed; `silent_cui`: drive ids whose CUI never answers (a broken board)."""
 
     def __init__(self, ids: Sequence[int], interface: str = "virtual", channel: str = "can0",
-                 positions: dict[int, int] | None = None) -> None:
+                 positions: Mapping[int, int] | None = None, absolute: Mapping[int, float] | None = None,
+                 cui_reverse: Collection[int] = (), silent_cui: Collection[int] = ()) -> None:
         self.network = canopen.Network()
         self.network.NOTIFIER_CYCLE = 0.05      # bounds how long close() waits for the receive thread
         self.network.connect(interface=interface, channel=channel, receive_own_messages=False)
         self.drives = {i: EmulatedIpos(self.network, i, (positions or {}).get(i, 0)) for i in ids}
+        self.cuis = {i: EmulatedCui(self.network, i + ipos.CUI_ID_OFFSET, (absolute or {}).get(i, 0.0),
+                                    i in cui_reverse) for i in ids if i not in silent_cui}
         for drive in self.drives.values():
             drive.boot()
 
@@ -301,13 +359,25 @@ def main(argv: Sequence[str] | None = None) -> None:
     parser.add_argument("--interface", default="virtual", help="python-can interface (virtual, udp_multicast, socketcan)")
     parser.add_argument("--channel", required=True, help="python-can channel")
     parser.add_argument("--ids", type=int, nargs="+", required=True, help="CANopen node ids, e.g. 21 22 23")
+    parser.add_argument("--absolute", nargs="*", default=[], metavar="ID=DEG",
+                        help="joint position (deg) the CUI beside drive ID reports, e.g. 21=30")
+    parser.add_argument("--cui-reverse", type=int, nargs="*", default=[], metavar="ID",
+                        help="drive ids whose CUI is mounted reversed (TEO's cui reverse flag)")
     parser.add_argument("--log-level", default="INFO")
     args = parser.parse_args(argv)
+    absolute = {}
+    for item in args.absolute:
+        try:
+            node_id, degrees = item.split("=")
+            absolute[int(node_id)] = float(degrees)
+        except ValueError:
+            parser.error(f"--absolute {item!r}: expected ID=DEG, e.g. 21=30")
     logging.basicConfig(level=args.log_level, format="%(asctime)s %(name)s %(levelname)s %(message)s")
     stop = threading.Event()
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda *_: stop.set())
-    with EmulatedDrives(args.ids, interface=args.interface, channel=args.channel):
+    with EmulatedDrives(args.ids, interface=args.interface, channel=args.channel, absolute=absolute,
+                        cui_reverse=args.cui_reverse):
         log.info("emulating iPOS drives %s on %s:%s", args.ids, args.interface, args.channel)
         stop.wait()
 

@@ -5,9 +5,13 @@ The drive emulator serves this dictionary (canopen LocalNode) and the CAN back e
 yarp-devices' TechnosoftIposBase: counts = deg·tr·(±1)·pulses/360; speeds and accelerations in
 counts per sample (1 ms) as 16.16 fixed point; current int16 = A·65520/(2·peak current);
 torque = current·tr·k.
+
+Also shared by both sides: the error-register bit meanings (0x2000 MER, 0x2002 DER, as TEO's
+driver reports them) and the protocol of the UC3M CUI absolute-encoder boards beside each drive.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import canopen
@@ -29,6 +33,7 @@ INTERPOLATION_PERIOD, TARGET_VELOCITY = 0x60C2, 0x60FF
 EXTERNAL_REFERENCE, EXTERNAL_REFERENCE_TYPE = 0x201C, 0x201D
 SET_ACTUAL_POSITION = 0x2081
 MOTION_ERROR, DETAILED_ERROR = 0x2000, 0x2002
+MANUFACTURER_STATUS = 0x1002    # 32 bits: statusword in the low word, MSR in the high word
 HEARTBEAT_TIME = 0x1017
 
 # Modes of operation (0x6060) for the YARP modes, as TEO's embedded-PID driver sets them.
@@ -36,6 +41,50 @@ OPMODE = {"idl": 0, "pos": 1, "vel": 3, "posd": 8, "torq": -5}
 
 # Controlword bits beyond the CiA 402 state commands (those are canopen.profiles.p402.State402).
 CW_NEW_SETPOINT, CW_CHANGE_IMMEDIATELY, CW_FAULT_RESET = 0x10, 0x20, 0x80
+
+# TPDO timing from TEO's common-ipos.ini (tpdo1InhibitTime, tpdo1EventTimer, tpdo2InhibitTime), s.
+TPDO1_INHIBIT, TPDO1_EVENT, TPDO2_INHIBIT = 0.03, 0.25, 0.03
+
+# Motion error register (0x2000): TEO's driver treats every bit as a fault.
+MER_BITS = (
+    "CAN error", "short-circuit", "invalid setup data", "control error (position/speed error too big)",
+    "communication error", "motor position wraps around", "positive limit switch active",
+    "negative limit switch active", "over current", "I2t protection", "over temperature motor",
+    "over temperature drive", "over-voltage", "under-voltage", "command error",
+    "drive disabled due to enable or STO input")
+MER_OVER_CURRENT = 1 << 8
+# Detailed error register (0x2002): warnings in TEO's driver (bit 12 is reserved).
+DER_BITS = (
+    "TML stack overflow", "TML stack underflow", "call to an inexistent homing routine",
+    "call to an inexistent function", "UPD ignored while AXISON executed",
+    "cancelable call while another cancelable function was active", "positive software limit switch active",
+    "negative software limit switch active", "S-curve parameters caused an invalid profile",
+    "update ignored for S-curve", "encoder broken wire", "start mode failed", "",
+    "self-check error", "STO or enable circuit hardware error", "EEPROM locked")
+
+# CUI absolute encoder (UC3M's PIC board, not CANopen; yarp-devices CuiAbsolute): commands go to
+# COB-ID cui_id (= iPOS id + 100), replies come back at cui_id + offset. The reading is a
+# little-endian float32 in joint degrees, negated when the CUI's `reverse` is set and wrapped
+# into [-180, 180]; a byte 3 of 0xC4 is the board's known error reply.
+CUI_ID_OFFSET = 100
+CUI_PUSH_START, CUI_PUSH_STOP, CUI_POLL = 1, 2, 3
+CUI_PUSH_DATA, CUI_ACK, CUI_POLL_REPLY = 0x80, 0x100, 0x180
+CUI_PIC_ERROR = 0xC4
+CUI_TIMEOUT, CUI_RETRIES = 0.25, 10      # TEO's common-cui.ini (mode "pull")
+
+
+def bit_names(table: tuple[str, ...], value: int) -> list[str]:
+    """Names of the set bits of a 16-bit error register."""
+    return [name or f"bit {bit}" for bit, name in enumerate(table) if value >> bit & 1]
+
+
+def cui_degrees(raw: float, reverse: bool) -> float:
+    """CUI reading → joint degrees, as CuiAbsolute does: sign from `reverse`, wrapped to ±180."""
+    if not math.isfinite(raw):
+        raise ValueError(f"CUI reading {raw!r} is not a finite number")
+    value = -raw if reverse else raw
+    return (value + 180.0) % 360.0 - 180.0 if abs(value) > 180.0 else value
+
 
 SAMPLING_PERIOD = 0.001     # s, the emulated drive's control loop (Drive.sampling_period on the master)
 FIXED_16_16 = 65536.0

@@ -1,16 +1,21 @@
 """CAN back end: CiA 402 Technosoft iPOS drives over python-can + canopen, as TEO runs them.
 
 Per drive, `open()` runs TEO's initialisation (yarp-devices ICanBusSharerImpl::initialize): SDO
-ping (0x1000, firmware 0x100A, product/serial 0x1018), software limits 0x607D and profile speed
-and acceleration 0x6081/0x6083 from the robot file, TPDO1 = statusword + mode display (on
-change), TPDO3 = position 0x6063 + current 0x6077 on every SYNC, heartbeat producer 0x1017 =
-100 ms, NMT start, then SWITCH ON DISABLED → SWITCHED ON → mode → OPERATION ENABLED.
+ping (0x1000, firmware 0x100A, product/serial 0x1018, kept in `status()`), software limits
+0x607D and profile speed and acceleration 0x6081/0x6083 from the robot file; the joint's CUI
+absolute encoder (if the robot file names one) polled and copied into the relative encoder
+(0x2081), so the joint starts where it really is; TPDO1 = 0x1002 (statusword + MSR) + mode
+display and TPDO2 = error registers 0x2000 + 0x2002 (on change; inhibit and event timers from
+TEO's common-ipos.ini), TPDO3 = position 0x6063 + current 0x6077 on every SYNC; heartbeat
+producer 0x1017 = 100 ms, NMT start, then SWITCH ON DISABLED → SWITCHED ON → mode → OPERATION
+ENABLED.
 
 A control thread sends the streamed setpoints (RPDO3: 0x607A in posd, 0x201C in torq) and then
 SYNC every `sync_period` (20 ms on TEO); it also watches heartbeats. A drive whose heartbeat is
-older than `heartbeat_timeout`, whose statusword says FAULT or that sent an EMCY is faulted:
-reported by `faults()` and refused commands. Frames from the drives with the wrong length are
-dropped and counted in `malformed`.
+older than `heartbeat_timeout`, whose statusword says FAULT, whose motion error register has a
+bit set or that sent an EMCY is faulted: reported by `faults()` and refused commands until
+`reset_fault()` (which `set_mode(j, idl)` runs on a faulted drive, as YARP's force idle does on
+TEO). Frames from the drives with the wrong length are dropped and counted in `malformed`.
 """
 from __future__ import annotations
 
@@ -19,19 +24,21 @@ import struct
 import threading
 import time
 from collections import Counter
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
+from typing import Any
 
 import canopen
 import numpy as np
 from canopen.profiles.p402 import State402
 
 from modules.controller_manager import ipos
-from modules.controller_manager.backends.base import Backend, BackendError, JointReading, Mode
+from modules.controller_manager.backends.base import Backend, BackendError, FaultError, JointReading, Mode
 from shared.robot.model import Joint
 
 log = logging.getLogger(__name__)
 
-TPDO1_FORMAT, TPDO3_FORMAT = struct.Struct("<Hb"), struct.Struct("<ih")
+TPDO1_FORMAT, TPDO2_FORMAT, TPDO3_FORMAT = struct.Struct("<HHb"), struct.Struct("<HH"), struct.Struct("<ih")
+CUI_FORMAT = struct.Struct("<f")
 STATE_TIMEOUT = 0.5      # s to reach each CiA 402 state
 
 
@@ -62,6 +69,12 @@ class _Drive:
         self.velocity = 0.0          # deg/s, finite difference of TPDO3 samples
         self.setpoint: int | None = None
         self.fault: str | None = None
+        self.msr = self.mer = self.der = 0
+        self.identity: dict[str, Any] = {}
+        self.cui_id = joint.drive.absolute_encoder_id
+        self.cui_reading: float | None = None      # latest raw CUI poll reply (sensor degrees)
+        self.cui_replied = threading.Event()
+        self.absolute: float | None = None         # joint degrees copied at start-up
 
 
 class CanBackend(Backend):
@@ -72,8 +85,13 @@ class CanBackend(Backend):
     def __init__(self, joints: Sequence[Joint], interface: str = "socketcan", channel: str = "can3",
                  bitrate: int = 1_000_000, sync_period: float = 0.02, heartbeat_period: float = 0.1,
                  heartbeat_timeout: float = 0.5, ref_speed: float = 10.0, ref_acceleration: float = 10.0,
-                 initial_mode: str = "pos") -> None:
+                 initial_mode: str = "pos", cui_timeout: float = ipos.CUI_TIMEOUT,
+                 cui_retries: int = ipos.CUI_RETRIES, cui_reverse: Mapping[int, bool] | None = None) -> None:
+        """`cui_reverse` maps CUI ids to their reverse flag where it differs from the drive's
+        (equal on TEO's arms, not on every leg joint)."""
         super().__init__(joints)
+        self.cui_timeout, self.cui_retries = cui_timeout, cui_retries
+        self.cui_reverse = dict(cui_reverse or {})
         self.interface, self.channel, self.bitrate = interface, channel, bitrate
         self.sync_period, self.heartbeat_period = sync_period, heartbeat_period
         self.heartbeat_timeout = heartbeat_timeout
@@ -105,9 +123,9 @@ class CanBackend(Backend):
             raise
 
     def _subscribe(self, drive: _Drive) -> None:
-        def checked(name: str, size: int, handler):  # noqa: ANN001, ANN202 - tiny local adapter
+        def checked(name: str, size: int, handler, at_least: bool = False):  # noqa: ANN001, ANN202
             def on_frame(can_id: int, data: bytearray, timestamp: float) -> None:
-                if len(data) != size:
+                if len(data) < size if at_least else len(data) != size:
                     self.malformed[name] += 1
                     if self.malformed[name] in (1, 10, 100, 1000):
                         log.warning("drive %d: %s with %d bytes (expected %d) ignored; %d so far",
@@ -117,14 +135,35 @@ class CanBackend(Backend):
             return on_frame
         net = self.network
         net.subscribe(0x180 + drive.id, checked("TPDO1", TPDO1_FORMAT.size, self._on_status))
+        net.subscribe(0x280 + drive.id, checked("TPDO2", TPDO2_FORMAT.size, self._on_errors))
+        if drive.cui_id is not None:
+            net.subscribe(drive.cui_id + ipos.CUI_POLL_REPLY,
+                          checked("CUI", CUI_FORMAT.size, self._on_cui, at_least=True))
         net.subscribe(0x380 + drive.id, checked("TPDO3", TPDO3_FORMAT.size, self._on_encoder))
         net.subscribe(0x80 + drive.id, checked("EMCY", 8, self._on_emcy))
         net.subscribe(0x700 + drive.id, checked("heartbeat", 1, lambda *_: None))
 
     def _on_status(self, drive: _Drive, data: bytes, timestamp: float) -> None:
-        drive.statusword, _mode = TPDO1_FORMAT.unpack(data)
+        drive.statusword, drive.msr, _mode = TPDO1_FORMAT.unpack(data)
         if drive_state(drive.statusword) in ("FAULT", "FAULT REACTION ACTIVE"):
             self._set_fault(drive, f"drive fault (statusword 0x{drive.statusword:04X})")
+
+    def _on_errors(self, drive: _Drive, data: bytes, timestamp: float) -> None:
+        mer, der = TPDO2_FORMAT.unpack(data)
+        if der & ~drive.der:
+            log.warning("drive %d (%s): detailed error register 0x%04X: %s", drive.id, drive.joint.name,
+                        der, ", ".join(ipos.bit_names(ipos.DER_BITS, der)))
+        drive.mer, drive.der = mer, der
+        if mer:
+            self._set_fault(drive, f"motion error register 0x{mer:04X}: "
+                                   f"{', '.join(ipos.bit_names(ipos.MER_BITS, mer))}")
+
+    def _on_cui(self, drive: _Drive, data: bytes, timestamp: float) -> None:
+        if data[3] == ipos.CUI_PIC_ERROR:
+            log.warning("CUI %d (%s): error reply %s", drive.cui_id, drive.joint.name, data.hex(" "))
+            return
+        drive.cui_reading = CUI_FORMAT.unpack_from(data)[0]
+        drive.cui_replied.set()
 
     def _on_encoder(self, drive: _Drive, data: bytes, timestamp: float) -> None:
         counts, current = TPDO3_FORMAT.unpack(data)
@@ -139,9 +178,12 @@ class CanBackend(Backend):
             self._set_fault(drive, f"EMCY 0x{code:04X} ({canopen.emcy.EmcyError(code, register, data[3:], timestamp).get_desc()})")
 
     def _set_fault(self, drive: _Drive, reason: str) -> None:
-        if drive.fault is None:
-            log.error("drive %d (%s) faulted: %s", drive.id, drive.joint.name, reason)
-        drive.fault = drive.fault or reason
+        """Latch a fault; further reasons (EMCY, statusword, MER of one event) are appended."""
+        with self._state_lock:
+            if drive.fault is not None and reason in drive.fault:
+                return
+            drive.fault = reason if drive.fault is None else f"{drive.fault}; {reason}"
+        log.error("drive %d (%s) faulted: %s", drive.id, drive.joint.name, reason)
 
     def _sdo(self, drive: _Drive, index: int, value: int | None = None, sub: int | None = None) -> int | str:
         """Read (value None) or write one object, naming the drive and object on failure."""
@@ -159,20 +201,30 @@ class CanBackend(Backend):
     def _initialize(self, j: int) -> None:
         drive, units = self.drives[j], self.drives[j].units
         self._sdo(drive, 0x1000)                                          # ping
-        firmware = self._sdo(drive, 0x100A)
-        product, serial = self._sdo(drive, 0x1018, sub=2), self._sdo(drive, 0x1018, sub=4)
+        drive.identity = {"firmware": str(self._sdo(drive, 0x100A)),
+                          "product_code": int(self._sdo(drive, 0x1018, sub=2)),
+                          "serial": int(self._sdo(drive, 0x1018, sub=4))}
         log.info("drive %d (%s): firmware %s, product 0x%X, serial %s", drive.id, drive.joint.name,
-                 firmware, product, serial)
+                 drive.identity["firmware"], drive.identity["product_code"], drive.identity["serial"])
         lo, hi = units.position_limits(drive.joint.lower, drive.joint.upper)
         self._sdo(drive, ipos.SOFTWARE_LIMITS, lo, sub=1)
         self._sdo(drive, ipos.SOFTWARE_LIMITS, hi, sub=2)
         self._sdo(drive, ipos.MAX_SPEED, abs(units.speed(drive.joint.max_velocity)))
         self.set_ref_speed(j, self.ref_speed)
         self.set_ref_acceleration(j, self.ref_acceleration)
+        if drive.cui_id is not None:
+            drive.absolute = self._read_absolute(drive)
+            if not drive.joint.within(drive.absolute):
+                log.warning("joint %s starts at %.2f deg, outside its soft limits [%g, %g]", drive.joint.name,
+                            drive.absolute, drive.joint.lower, drive.joint.upper)
+            self._sdo(drive, ipos.SET_ACTUAL_POSITION, units.counts(drive.absolute))
         self._sdo(drive, ipos.INTERPOLATION_PERIOD, int(self.sync_period * 1000), sub=1)
         self._sdo(drive, ipos.INTERPOLATION_PERIOD, -3, sub=2)
         with self._sdo_lock:
-            self._configure_tpdo(drive.node.tpdo[1], [ipos.STATUSWORD, ipos.MODES_DISPLAY], 255)
+            self._configure_tpdo(drive.node.tpdo[1], [ipos.MANUFACTURER_STATUS, ipos.MODES_DISPLAY], 255,
+                                 ipos.TPDO1_INHIBIT, ipos.TPDO1_EVENT)
+            self._configure_tpdo(drive.node.tpdo[2], [ipos.MOTION_ERROR, ipos.DETAILED_ERROR], 255,
+                                 ipos.TPDO2_INHIBIT)
             self._configure_tpdo(drive.node.tpdo[3], [ipos.POSITION_INTERNAL, ipos.TORQUE_ACTUAL], 1)
         self._sdo(drive, ipos.HEARTBEAT_TIME, int(self.heartbeat_period * 1000))
         drive.node.nmt.state = "OPERATIONAL"
@@ -180,17 +232,35 @@ class CanBackend(Backend):
                            (State402.CW_SWITCH_ON, "SWITCHED ON")])
         self.set_mode(j, self.initial_mode)
 
+    def _read_absolute(self, drive: _Drive) -> float:
+        """Poll the joint's CUI (TEO's pull mode) and return its reading in joint degrees."""
+        reverse = self.cui_reverse.get(drive.cui_id, drive.joint.drive.reverse)
+        for _attempt in range(self.cui_retries):
+            drive.cui_replied.clear()
+            self.network.send_message(drive.cui_id, bytes([ipos.CUI_POLL]))
+            if drive.cui_replied.wait(self.cui_timeout):
+                try:
+                    return ipos.cui_degrees(drive.cui_reading, reverse)
+                except ValueError as exc:
+                    log.warning("CUI %d (%s): %s; polling again", drive.cui_id, drive.joint.name, exc)
+        raise BackendError(f"joint {drive.joint.name} (drive {drive.id}): absolute encoder CUI {drive.cui_id} "
+                           f"gave no valid reading to {self.cui_retries} polls of {self.cui_timeout:g} s "
+                           f"(COB-ID 0x{drive.cui_id:03X}, replies expected on "
+                           f"0x{drive.cui_id + ipos.CUI_POLL_REPLY:03X}); is the encoder board powered and wired?")
+
     @staticmethod
-    def _configure_tpdo(tpdo: canopen.pdo.PdoMap, objects: list[int], trans_type: int) -> None:
+    def _configure_tpdo(tpdo: canopen.pdo.PdoMap, objects: list[int], trans_type: int,
+                        inhibit: float | None = None, event: float | None = None) -> None:
+        """Map `objects` on `tpdo`; `inhibit`/`event` (s) for event-driven (254/255) ones."""
         tpdo.clear()
         for index in objects:
             tpdo.add_variable(index)
         tpdo.trans_type = trans_type
         tpdo.cob_id = tpdo.predefined_cob_id
         tpdo.enabled = True
-        if trans_type >= 254:
-            tpdo.inhibit_time = 300          # 30 ms, in 100 µs
-            tpdo.event_timer = 250
+        if inhibit is not None:
+            tpdo.inhibit_time = round(inhibit * 10_000)      # in 100 µs
+        tpdo.event_timer = round(event * 1000) if event else None
         try:
             tpdo.save()
         except (canopen.SdoCommunicationError, canopen.SdoAbortedError) as exc:
@@ -216,10 +286,27 @@ class CanBackend(Backend):
             time.sleep(self.sync_period / 2)
 
     # -- control ----------------------------------------------------------------------------
+    def reset_fault(self, j: int) -> None:
+        """CiA 402 fault reset (rising edge of controlword bit 7), then SWITCHED ON (idle), as
+        TEO's force idle does; the fault is cleared once the drive has left FAULT."""
+        drive = self.drives[j]
+        self._sdo(drive, ipos.CONTROLWORD, State402.CW_DISABLE_VOLTAGE)
+        self._walk(drive, [(ipos.CW_FAULT_RESET, "SWITCH ON DISABLED")])
+        with self._state_lock:
+            drive.fault, drive.mode, drive.setpoint = None, Mode.IDL, None
+        self._walk(drive, [(State402.CW_SHUTDOWN, "READY TO SWITCH ON"),
+                           (State402.CW_SWITCH_ON, "SWITCHED ON")])
+        self._sdo(drive, ipos.MODES_OF_OPERATION, ipos.OPMODE["idl"])
+        log.info("drive %d (%s): fault reset, idle", drive.id, drive.joint.name)
+
     def set_mode(self, j: int, mode: Mode) -> None:
         drive, mode = self.drives[j], Mode(mode)
+        if drive.fault and mode == Mode.IDL:
+            self.reset_fault(j)
+            return
         if drive.fault:
-            raise BackendError(f"joint {j} ({drive.joint.name}) is faulted: {drive.fault}")
+            raise FaultError(f"joint {j} ({drive.joint.name}) is faulted: {drive.fault}; "
+                             f"'set icmd cmod {j} idl' resets it")
         drive.setpoint = None
         if mode == Mode.POSD:
             self._map_rpdo3(drive, ipos.TARGET_POSITION)
@@ -288,6 +375,14 @@ class CanBackend(Backend):
 
     def faults(self) -> dict[int, str]:
         return {j: d.fault for j, d in enumerate(self.drives) if d.fault}
+
+    def status(self) -> dict[str, Any]:
+        """Per joint: drive id, identity read at start-up, CUI reading copied, state and registers."""
+        return {"drives": {d.joint.name: {"id": d.id, **d.identity, "absolute_encoder": d.cui_id,
+                                          "absolute_deg": d.absolute, "state": drive_state(d.statusword),
+                                          "msr": d.msr, "mer": d.mer, "der": d.der, "fault": d.fault}
+                           for d in self.drives},
+                "malformed": dict(self.malformed)}
 
     # -- SYNC and monitoring --------------------------------------------------------------------
     def _run(self) -> None:
