@@ -3,8 +3,9 @@
 #   cgda run apps/clean_ec.yaml
 # Scripted demonstrations (six circles and one wrong wipe) are learned (DMF → generalization); each
 # point is evolved alone (CMA-ES, joints 0, 1, 3) in kinematic rollouts until it is within 12 mm;
-# the winner is streamed through the controller manager to the dynamic simulation. Exit code 0:
-# every point, simulated and performed, within ε = 20 mm. The report folder is printed at the end.
+# the winner is streamed through the controller manager to the dynamic simulation while the camera
+# tracker measures the marker's X Y Z on the head camera's images. Exit code 0: every point,
+# simulated and performed, within ε = 20 mm. The report folder is printed at the end.
 name: clean_ec
 description: CLEAN, a 30 cm circle, by individual evolution on the simulated TEO
 prefix: teoSim
@@ -14,8 +15,14 @@ main: planner
 modules:
   - id: sim
     module: dart_sim
-    parameters: {scene: clean, no-camera: true}
+    parameters: {scene: clean}
     ready: {keys: [teoSim/hw/leftArm/state], timeout: 30}
+    stop_timeout: 3
+  - id: tracker
+    module: camera_tracker
+    needs: [sim]
+    parameters: {tracker: modules/camera_tracker/configs/clean.yaml, debug-every: 0}
+    ready: {keys: [tracker/marker/features], timeout: 30}
     stop_timeout: 3
   - id: control
     module: controller_manager
@@ -25,7 +32,7 @@ modules:
     stop_timeout: 3
   - id: planner
     module: cgda_planner
-    needs: [sim, control]
+    needs: [sim, control, tracker]
     parameters:
       scene: clean
       library: runs/library

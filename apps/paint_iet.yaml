@@ -4,8 +4,10 @@
 # second, boustrophedon order, one wrong repetition) are written and learned (DMF → generalization);
 # IET with CMA-ES evolves TEO's right arm (joints 0, 1, 3) in kinematic rollouts spread over two
 # simulator processes; the winner is streamed through the controller manager to the dynamic
-# simulation; the report (summary.json, features.png, fitness.png, time_per_point.png) is written
-# under runs/ and its folder printed. Exit code 0: every square painted in the demonstrated order.
+# simulation while the camera tracker measures % painted and the painted region's centroid on the
+# simulator's camera images; the report (summary.json with the camera's errors, features.png,
+# fitness.png, time_per_point.png) is written under runs/ and its folder printed.
+# Exit code 0: every square painted in the demonstrated order.
 name: paint_iet
 description: PAINT, 16-square wall, by IET on the simulated TEO
 prefix: teoSim
@@ -15,13 +17,19 @@ main: planner
 modules:
   - id: sim
     module: dart_sim
-    parameters: {scene: apps/scenes/paint_wall.yaml, no-camera: true}
+    parameters: {scene: apps/scenes/paint_wall.yaml}
     ready: {keys: [teoSim/hw/rightArm/state], timeout: 30}
     stop_timeout: 3
   - id: worker
     module: dart_sim
     parameters: {scene: apps/scenes/paint_wall.yaml, worker: true}
     ready: {queryables: [teoSim/rollout/worker], timeout: 30}
+    stop_timeout: 3
+  - id: tracker
+    module: camera_tracker
+    needs: [sim]
+    parameters: {tracker: modules/camera_tracker/configs/paint_wall.yaml, debug-every: 0}
+    ready: {keys: [tracker/wall/features], timeout: 30}
     stop_timeout: 3
   - id: control
     module: controller_manager
@@ -31,7 +39,7 @@ modules:
     stop_timeout: 3
   - id: planner
     module: cgda_planner
-    needs: [sim, worker, control]
+    needs: [sim, worker, control, tracker]
     parameters:
       scene: apps/scenes/paint_wall.yaml
       library: runs/library

@@ -26,3 +26,9 @@ objects:
     colour: [255, 220, 0]
     grip: [0.0, 0.0, 0.03]   # 3 cm out of the hand along the tool's z (approach) axis
     attached_to: rightArm
+camera:
+  # a camera standing in the room behind the robot, at the wall's centre height and facing it:
+  # the head Xtion (0.54 m from the wall, 63° × 49° field of view) cannot see the 0.8 m wall whole,
+  # and a view square-on to the wall makes every painted square the same number of pixels,
+  # so the painted share of pixels is the painted share of the wall
+  position: [-1.1, -0.5, 0.48]

@@ -189,6 +189,30 @@ def _errors(a: np.ndarray, b: np.ndarray) -> list[float]:
     return np.linalg.norm(a - b, axis=1).tolist()
 
 
+def _nullable(values: np.ndarray) -> list:
+    """Nested lists for JSON with None where the camera saw nothing (NaN)."""
+    return np.where(np.isnan(values), None, values).tolist()
+
+
+def camera_summary(camera: np.ndarray, target: np.ndarray, performed: np.ndarray, names: list[str]) -> dict[str, Any]:
+    """The camera's measurement against the generalized trajectory and against the dynamic
+    simulation's own features at the same instants (the camera's measurement error).
+    A point where the camera missed a feature has no error (None) and counts in `camera_missed`."""
+    missed = np.isnan(camera)
+    gap = np.abs(camera - performed)
+    seen = ~missed.all(axis=0)
+    by_feature = np.full(len(names), np.nan)
+    by_feature[seen] = np.nanmax(gap[:, seen], axis=0)
+    out = {"camera": _nullable(camera), "camera_missed": int(missed.any(axis=1).sum()),
+           "camera_error": _nullable(np.linalg.norm(camera - target, axis=1)),
+           "camera_measurement_error": _nullable(np.linalg.norm(gap, axis=1)),
+           "camera_measurement_max_by_feature": dict(zip(names, _nullable(by_feature)))}
+    for key in ("camera_error", "camera_measurement_error"):
+        known = [e for e in out[key] if e is not None]
+        out[key.replace("_error", "_max_error")] = max(known) if known else None
+    return out
+
+
 def summarize(r: ExecuteRequest, model: GeneralizedAction, target: np.ndarray, features: FeatureMap,
               result: ExecutionResult, simulated: np.ndarray, simulated_order: list[int],
               performance: Performance | None, resumed_from: int, evolution_s: float, wall_s: float,
@@ -217,8 +241,9 @@ def summarize(r: ExecuteRequest, model: GeneralizedAction, target: np.ndarray, f
         out["performed_error"] = _errors(performance.measured, target)
         out["performed_max_error"] = max(out["performed_error"])
         out["performed_joints"] = performance.joints.tolist()
-        out["camera"] = None if performance.camera is None else performance.camera.tolist()
-        out["camera_error"] = None if performance.camera is None else _errors(performance.camera, target)
+        out["camera"] = None
+        if performance.camera is not None:
+            out.update(camera_summary(performance.camera, target, performance.measured, list(features.names)))
         checks["performed"] = (performance.measured, performance.order)
     if features.wall is not None:
         expected = features.order_of(target)

@@ -11,7 +11,8 @@ limits before a single command goes out.
 After each point the arm is given time to settle and the features are read: from the
 simulator's scene (the object's position, painted squares) and, when a camera tracker publishes
 `tracker/<object>/features` (any object: the marker's x y z, a surface's % painted), from the
-camera too.
+camera too — from frames taken after the arm settled, so a measurement is never one of the
+moving arm; a feature the camera did not see in them is NaN, not an older value.
 """
 from __future__ import annotations
 
@@ -34,7 +35,7 @@ class PerformanceError(RuntimeError):
 @dataclass(frozen=True)
 class Performance:
     measured: np.ndarray            # [P, F] from the simulator's scene after each point
-    camera: np.ndarray | None       # [P, F] from the camera tracker, None when no tracker answered
+    camera: np.ndarray | None       # [P, F] from the camera tracker (NaN: not seen), None: no tracker
     joints: np.ndarray              # [P, dof] measured joint positions after each point (deg)
     order: list[int]                # squares painted, in order, during the whole performance
 
@@ -82,8 +83,8 @@ class Performer:
         board = self.node.client(f"{self.prefix}/{self.part}/rpc", timeout=5.0)
         state = self.node.subscriber(f"{self.prefix}/{self.part}/state", msg.JointState, depth=4)
         command = self.node.publisher(f"{self.prefix}/{self.part}/command", msg.JointCommand, latched=False)
-        tracker = self.node.subscriber("tracker/*/features", msg.Features, depth=64, latched=False)
-        seen: dict[str, float] = {}
+        camera = CameraFeatures(self.node.subscriber("tracker/*/features", msg.Features, depth=256, latched=False),
+                                self.features.keys)
         try:
             sim.call("reset")
             dof = len(start)
@@ -91,7 +92,7 @@ class Performer:
                 board.call("set", "icmd", "cmod", j, "posd")
             self._settle(state, command, start, cancel)
             poses = self.expand(start, trajectory)
-            measured, camera, reached = [], [], []
+            measured, seen, reached = [], [], []
             previous = start
             for target in poses:
                 steps = max(1, int(round(self.duration(previous, target) * self.rate)))
@@ -101,13 +102,13 @@ class Performer:
                     command.put(msg.JointCommand(mode="posd", values=previous + (target - previous) * s / steps))
                     time.sleep(1.0 / self.rate)
                 reached.append(self._settle(state, command, target, cancel))
+                settled = time.time()
                 scene = sim.call("scene")
                 xyz = 1000.0 * np.asarray(scene["objects"].get(self.held, [np.nan] * 3), float)
                 measured.append(self.features.row(xyz, float(scene["percent"]), scene["order"]))
-                camera.append(self._camera(tracker, seen))
+                seen.append(camera.since(settled))
                 previous = target
-            have_camera = all(c is not None for c in camera)
-            return Performance(np.array(measured), np.array(camera) if have_camera else None,
+            return Performance(np.array(measured), None if camera.absent else np.array(seen),
                                np.array(reached), list(scene["order"]))
         except RpcError as exc:
             raise PerformanceError(f"performing on {self.prefix}/{self.part}: {exc}") from None
@@ -127,11 +128,40 @@ class Performer:
                                        f"within {self.settle_timeout:g} s (at {pos})")
         raise PerformanceError("cancelled")
 
-    def _camera(self, tracker, seen: dict[str, float]) -> np.ndarray | None:
-        """The action's features as the camera tracker last saw them, if it sees all of them."""
-        while (item := tracker.next(timeout=0)) is not None:
-            if item.msg.valid:
-                seen.update(zip(map(canonical, item.msg.names), np.asarray(item.msg.values, float).tolist()))
-        if not all(k in seen for k in self.features.keys):
-            return None
-        return np.array([seen[k] for k in self.features.keys])
+
+class CameraFeatures:
+    """The action's features as camera trackers publish them (`x y z` taken as `X Y Z`), per frame.
+
+    `since(t)` waits up to `wait` s until every tracked object has been published from a frame
+    stamped at or after `t` (image stamps and `t` are both wall-clock seconds), and returns the
+    action's features from those frames. No tracker at all is found out once, on the first call.
+    """
+
+    def __init__(self, subscriber, keys: tuple[str, ...], wait: float = 1.0) -> None:
+        self.subscriber, self.keys, self.wait = subscriber, keys, wait
+        self.objects: dict[str, float] = {}                  # object → stamp of its latest message
+        self.values: dict[str, tuple[float, float]] = {}     # feature → (value, stamp), when seen
+        self.absent = False
+
+    def _drain(self, timeout: float) -> None:
+        item = self.subscriber.next(timeout=timeout)
+        while item is not None:
+            m = item.msg
+            self.objects[m.object] = max(m.stamp, self.objects.get(m.object, m.stamp))
+            if m.valid:
+                for name, value in zip(m.names, np.asarray(m.values, float).tolist()):
+                    self.values[canonical(name)] = (value, m.stamp)
+            item = self.subscriber.next(timeout=0)
+
+    def since(self, t: float) -> np.ndarray:
+        """[F]: each feature from a frame at or after `t`, NaN where no such frame saw it."""
+        if self.absent:
+            return np.full(len(self.keys), np.nan)
+        deadline = time.monotonic() + self.wait
+        while time.monotonic() < deadline:
+            self._drain(timeout=0.02)
+            if self.objects and min(self.objects.values()) >= t:
+                break
+        self.absent = not self.objects
+        fresh = {k: v for k, (v, stamp) in self.values.items() if stamp >= t}
+        return np.array([fresh.get(k, np.nan) for k in self.keys], float)

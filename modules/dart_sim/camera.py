@@ -47,16 +47,18 @@ class Primitive:
 
 def camera_pose(spec: CameraSpec, mount: np.ndarray | None = None) -> np.ndarray:
     """4×4 root ← optical frame: `mount` (the robot's camera frame) or `spec.position` looking
-    along root +x, then tilted down by `spec.pitch_deg` about the optical x axis."""
+    along root +x, panned left by `spec.yaw_deg` about the (upright) mount's vertical, the optical
+    −y axis, then tilted down by `spec.pitch_deg` about the panned optical x axis."""
     if mount is None:
         if spec.position is None:
             raise ValueError("camera needs a mount frame from the robot or a `position`")
         mount = np.eye(4)
         mount[:3, :3], mount[:3, 3] = _OPTICAL, spec.position
-    p = -np.radians(spec.pitch_deg)
-    tilt = np.eye(4)
+    y, p = np.radians(spec.yaw_deg), -np.radians(spec.pitch_deg)
+    pan, tilt = np.eye(4), np.eye(4)
+    pan[0:3:2, 0:3:2] = [[np.cos(y), -np.sin(y)], [np.sin(y), np.cos(y)]]
     tilt[1:3, 1:3] = [[np.cos(p), -np.sin(p)], [np.sin(p), np.cos(p)]]
-    return np.asarray(mount, float) @ tilt
+    return np.asarray(mount, float) @ pan @ tilt
 
 
 @dataclass(frozen=True)

@@ -60,11 +60,14 @@ class ObjectSpec(_Spec):
 
 
 class CameraSpec(_Spec):
-    """Xtion-like RGB-D camera on the head: at the robot body `frame` (its optical frame, as the
-    robot file places it), or, for a robot without one, at `position` looking along root +x."""
+    """Xtion-like RGB-D camera: on the head at the robot body `frame` (its optical frame, as the
+    robot file places it), or at `position` (a camera standing in the room, or the head of a robot
+    without a camera frame) looking along root +x. Either is then panned by `yaw_deg` and tilted by
+    `pitch_deg`, as a pan-tilt neck turns it, so a scene can aim the camera at its working area."""
     frame: str = "xtion"
     position: Vec3 | None = None
-    pitch_deg: float = Field(0.0, ge=-90, le=90)   # extra tilt down, e.g. a nodding neck
+    yaw_deg: float = Field(0.0, ge=-90, le=90)     # pan to the robot's left (about root z, up)
+    pitch_deg: float = Field(0.0, ge=-90, le=90)   # then tilt down (about the panned optical x)
     width: int = Field(640, gt=0)
     height: int = Field(480, gt=0)
     fx: float = Field(525.0, gt=0)

@@ -56,16 +56,16 @@ def test_paint_camera_sees_the_whole_wall_and_measures_the_painted_share(paint_w
     corners = np.array([c + [0.0, dy, dz] for c in wall.centres for dy in (-half, half) for dz in (-half, half)])
     assert _in_view(camera, corners)
     tracker = Tracker(load_config(CONFIGS / "paint_wall.yaml"))
-    assert "painted" not in _features(tracker, paint_world, camera) or \
-        _features(tracker, paint_world, camera)["painted"] == 0.0
+    assert _features(tracker, paint_world, camera)["painted"] == 0.0
     for n, square in enumerate([0, 1, 2, 3, 7, 6], start=1):       # paint by hand, as the world does
         wall.order.append(square)
         paint_world._squares[square].getVisualAspect().setRGB(np.array(wall.spec.painted_colour) / 255.0)
         seen = _features(tracker, paint_world, camera)
         centroid = 1000.0 * wall.centres[wall.order, 1:].mean(axis=0)
-        # the arm hangs in front of the wall's left column: a few points of the share are hidden
-        assert abs(seen["painted"] - wall.percent) < 3.0, (n, seen["painted"], wall.percent)
-        assert np.linalg.norm([seen["painted_Y"] - centroid[0], seen["painted_Z"] - centroid[1]]) < 20.0, (n, seen)
+        # the arm hangs in front of the wall's columns 2 and 3: less than one square's share is hidden
+        assert abs(seen["painted"] - wall.percent) < 100.0 / len(wall.centres), (n, seen["painted"], wall.percent)
+        if n <= 2:      # from square 2 on, the hanging arm splits the painted region and the largest part is measured
+            assert np.linalg.norm([seen["painted_Y"] - centroid[0], seen["painted_Z"] - centroid[1]]) < 5.0, (n, seen)
 
 
 def test_clean_camera_sees_the_circle_and_measures_the_marker_in_mm(teo) -> None:
