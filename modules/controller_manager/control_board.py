@@ -32,6 +32,8 @@ from shared.bus import Node, RpcError, Vocabulary, join, messages as msg
 
 log = logging.getLogger(__name__)
 
+FORCE_IDLE = "fidl"     # YARP's VOCAB_CM_FORCE_IDLE, TEO's way out of a drive fault
+
 
 class Controller(ABC):
     """A controller loaded on top of a part (gravity or friction compensation, …)."""
@@ -221,9 +223,11 @@ class ControlBoard:
         self._stream_joints.discard(j)
 
     def set_mode(self, j: int, mode: str) -> None:
+        """`fidl` is YARP's force idle: idle that also clears a latched drive fault (back ends
+        reset faults when a faulted joint is set idle)."""
         (j,) = self._joints([j])
         try:
-            mode = Mode(mode)
+            mode = Mode.IDL if mode == FORCE_IDLE else Mode(mode)
         except ValueError:
             raise RpcError(f"unknown mode {mode!r}; modes: {', '.join(m.value for m in Mode)}") from None
         with self._lock:
@@ -275,7 +279,7 @@ class ControlBoard:
         v.add("get icmd cmds", lambda: [m.value for m in self.modes], help="control modes of all joints")
         v.add("get icmd cmod", per_joint(lambda: [m.value for m in self.modes]), help="control mode of J", args="J")
         v.add("set icmd cmod", lambda j, mode: self._ok(self.set_mode(j, str(mode))),
-              help="set icmd cmod J pos|vel|posd|torq|idl", args="J MODE")
+              help="set icmd cmod J pos|vel|posd|torq|idl|fidl (fidl resets a drive fault)", args="J MODE")
         v.add("set icmd cmds", self._set_modes, help="one mode per joint", args="(M0 M1 …)")
         v.add("set pos", set_one(Mode.POS), help="move joint J to V deg (pos mode, ref speed/accel)", args=one)
         v.add("set poss", set_all(Mode.POS), help="move all joints (deg, pos mode)", args=all_)

@@ -1,6 +1,7 @@
 """CAN back end against emulated iPOS drives on python-can's virtual bus (no Zenoh needed)."""
 from __future__ import annotations
 
+import dataclasses
 import struct
 import time
 import uuid
@@ -10,7 +11,7 @@ import can
 import pytest
 
 from modules.controller_manager import ipos
-from modules.controller_manager.backends import FaultError, LimitError, Mode, make_backend
+from modules.controller_manager.backends import BackendError, FaultError, LimitError, Mode, make_backend
 from modules.controller_manager.backends.can import CanBackend
 from modules.controller_manager.emulated_drive import EmulatedDrives
 from shared.robot.model import Drive, Joint
@@ -62,11 +63,15 @@ def frames(bus: can.BusABC, duration: float = 0.3) -> list[can.Message]:
     return out
 
 
-def sdo_downloads(msgs: list[can.Message], node_id: int, index: int) -> list[bytes]:
-    """Data of expedited SDO downloads to `index` of node `node_id` seen on the bus."""
+def sdo_downloads(msgs: list[can.Message], node_id: int, index: int, sub: int | None = None) -> list[bytes]:
+    """Data of expedited SDO downloads to `index` (and `sub`, if given) of node `node_id` seen on the bus."""
     return [bytes(m.data[4:]) for m in msgs
             if m.arbitration_id == 0x600 + node_id and m.data[0] & 0xE0 == 0x20
-            and struct.unpack_from("<H", m.data, 1)[0] == index]
+            and struct.unpack_from("<H", m.data, 1)[0] == index and (sub is None or m.data[3] == sub)]
+
+
+def u32(data: bytes) -> int:
+    return struct.unpack_from("<I", data)[0]
 
 
 def test_start_up_reaches_operation_enabled(backend: CanBackend, drives: EmulatedDrives) -> None:
@@ -106,7 +111,9 @@ def test_streamed_positions_and_torque(backend: CanBackend, drives: EmulatedDriv
     backend.set_mode(1, Mode.POSD)
     backend.write(Mode.POSD, [-5.0], joints=[1])
     assert wait_until(lambda: abs(backend.read().position[1] + 5.0) < 1e-2, 2.0), backend.read().position
-    assert drives[23].position == ipos.DriveUnits(JOINTS[1].drive).counts(-5.0)
+    # The drive's shaft ends exactly on the setpoint (TPDO3 may show it a few counts before).
+    assert wait_until(lambda: drives[23].position == ipos.DriveUnits(JOINTS[1].drive).counts(-5.0), 1.0), \
+        drives[23].position
     backend.set_mode(0, Mode.TORQ)
     backend.write(Mode.TORQ, [2.0], joints=[0])
     units = ipos.DriveUnits(JOINTS[0].drive)
@@ -146,4 +153,81 @@ def test_malformed_frames_are_ignored_and_counted(backend: CanBackend, sniffer: 
     sniffer.send(can.Message(arbitration_id=0x180 + 23, data=[], is_extended_id=False))
     assert wait_until(lambda: backend.malformed["TPDO3"] == 1 and backend.malformed["TPDO1"] == 1, 1.0)
     assert backend.read().position == pytest.approx(before, abs=1e-6)
+    assert backend.faults() == {}
+
+
+# The same joints with their CUI absolute encoders (ids 121 and 123), as in TEO's robot file.
+WITH_CUI = tuple(Joint(j.name, j.lower, j.upper, j.max_velocity,
+                       dataclasses.replace(j.drive, absolute_encoder_id=j.drive.can_id + 100)) for j in JOINTS)
+
+
+def test_start_up_copies_the_absolute_encoder(channel: str, sniffer: can.BusABC) -> None:
+    # CUIs on both joints, mounted reversed on the reversed joint as on TEO (id123-cui.ini).
+    with EmulatedDrives(IDS, channel=channel, absolute={21: 30.0, 23: -20.0}, cui_reverse=[23]) as drives:
+        assert drives.cuis[23].raw == pytest.approx(20.0)         # what the sensor itself sends
+        with make_backend("can", WITH_CUI, interface="virtual", channel=channel) as backend:
+            msgs = frames(sniffer, 0.05)
+            assert backend.read().position == pytest.approx([30.0, -20.0], abs=1e-3)
+            for node_id, degrees, joint in ((21, 30.0, WITH_CUI[0]), (23, -20.0, WITH_CUI[1])):
+                counts = ipos.DriveUnits(joint.drive).counts(degrees)
+                assert drives[node_id].position == counts
+                assert drives.cuis[node_id].polls >= 1
+            status = backend.status()["drives"]
+            assert status["AxialLeftShoulder"]["absolute_deg"] == pytest.approx(-20.0, abs=1e-4)
+            assert status["FrontalLeftShoulder"].items() >= {"firmware": "F514L", "product_code": 0x00203604,
+                                                             "serial": 21, "state": "OPERATION ENABLED"}.items()
+    polls = [m for m in msgs if m.arbitration_id == 123]
+    assert polls and all(bytes(m.data) == bytes([ipos.CUI_POLL]) for m in polls)
+    copies = [struct.unpack("<i", d)[0] for d in sdo_downloads(msgs, 23, ipos.SET_ACTUAL_POSITION)]
+    assert copies == [ipos.DriveUnits(WITH_CUI[1].drive).counts(-20.0)] == [round(20.0 * 100 * 4096 / 360)]
+
+
+def test_silent_absolute_encoder_fails_start_up_naming_the_joint(channel: str) -> None:
+    with EmulatedDrives(IDS, channel=channel, silent_cui=[23]) as drives:
+        backend = make_backend("can", WITH_CUI, interface="virtual", channel=channel, cui_timeout=0.02, cui_retries=3)
+        started = time.monotonic()
+        with pytest.raises(BackendError, match=r"AxialLeftShoulder.*CUI 123.*3 polls"):
+            backend.open()
+        assert time.monotonic() - started < 2.0
+        assert drives[23].state == "SWITCH ON DISABLED"          # never enabled without its position
+
+
+def test_tpdo1_and_tpdo2_mapped_as_on_teo(drives: EmulatedDrives, channel: str, sniffer: can.BusABC) -> None:
+    with make_backend("can", JOINTS, interface="virtual", channel=channel):
+        msgs = frames(sniffer, 0.3)
+    for node_id in IDS:
+        def written(index: int, sub: int) -> list[int]:
+            return [u32(d) for d in sdo_downloads(msgs, node_id, index, sub)]  # noqa: B023
+        assert written(0x1A00, 1)[-1] == 0x1002_0020                 # 0x1002, 32 bits
+        assert written(0x1A00, 2)[-1] == 0x6061_0008                 # modes of operation display
+        assert written(0x1A01, 1)[-1] == 0x2000_0010                 # motion error register
+        assert written(0x1A01, 2)[-1] == 0x2002_0010                 # detailed error register
+        assert written(0x1800, 3)[-1] & 0xFFFF == 300                # inhibit 30 ms (100 µs units)
+        assert written(0x1800, 5)[-1] & 0xFFFF == 250                # event timer 250 ms
+        assert written(0x1801, 3)[-1] & 0xFFFF == 300
+        assert written(0x1801, 5) == []                              # no event timer on TPDO2
+        tpdo1 = [m for m in msgs if m.arbitration_id == 0x180 + node_id]
+        assert tpdo1 and len(tpdo1[-1].data) == 5
+        statusword, msr, mode = struct.unpack("<HHb", tpdo1[-1].data)
+        assert statusword & 0x6F == 0x27 and msr & 1 and mode == 1   # OPERATION ENABLED, set up, pos
+
+
+def test_tpdo1_event_timer_repeats_the_status(backend: CanBackend, sniffer: can.BusABC) -> None:
+    msgs = frames(sniffer, 0.6)
+    assert len([m for m in msgs if m.arbitration_id == 0x180 + 21]) >= 2      # every 250 ms, no change
+
+
+def test_error_register_fault_then_reset_to_operation_enabled(backend: CanBackend, drives: EmulatedDrives) -> None:
+    drives[21].inject_fault(code=0, mer=1 << 9)                    # I2t, reported by TPDO2 only
+    assert wait_until(lambda: "I2t protection" in backend.faults().get(0, ""), 1.0), backend.faults()
+    assert backend.status()["drives"]["FrontalLeftShoulder"]["mer"] == 1 << 9
+    with pytest.raises(FaultError, match="idl"):
+        backend.set_mode(0, Mode.POS)
+    backend.set_mode(0, Mode.IDL)                                   # fault reset, as TEO's force idle
+    assert drives[21].state == "SWITCHED ON" and drives[21].mer == 0
+    assert backend.faults() == {}
+    backend.set_mode(0, Mode.POS)
+    assert drives[21].state == "OPERATION ENABLED"
+    backend.write(Mode.POS, [5.0, 0.0])
+    assert wait_until(lambda: abs(backend.read().position[0] - 5.0) < 1e-2, 3.0), backend.read().position
     assert backend.faults() == {}

@@ -306,7 +306,7 @@ class CanBackend(Backend):
             return
         if drive.fault:
             raise FaultError(f"joint {j} ({drive.joint.name}) is faulted: {drive.fault}; "
-                             f"'set icmd cmod {j} idl' resets it")
+                             f"'set icmd cmod {j} fidl' resets it")
         drive.setpoint = None
         if mode == Mode.POSD:
             self._map_rpdo3(drive, ipos.TARGET_POSITION)
