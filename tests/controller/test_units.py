@@ -1,9 +1,10 @@
-"""Pure parts: iPOS unit conversions, the trapezoidal profile, the CiA 402 state machine."""
+"""Pure parts: iPOS unit conversions, CUI readings, error registers, the trapezoidal profile, the CiA 402 state machine."""
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
+from modules.controller_manager import ipos
 from modules.controller_manager.emulated_drive import next_state
 from modules.controller_manager.ipos import DriveUnits
 from modules.controller_manager.profile import trapezoid_step
@@ -56,3 +57,14 @@ def test_cia402_state_machine() -> None:
         assert state == expected, hex(word)
     assert next_state("SWITCH ON DISABLED", 0x0F) == "SWITCH ON DISABLED"   # no skipping states
     assert next_state("FAULT", 0x0F) == "FAULT"                             # only a fault reset leaves it
+
+
+def test_cui_reading_to_joint_degrees_and_error_register_names() -> None:
+    assert ipos.cui_degrees(30.0, False) == 30.0
+    assert ipos.cui_degrees(340.0, False) == pytest.approx(-20.0)     # the sensor's [0, 360) wraps to ±180
+    assert ipos.cui_degrees(20.0, True) == -20.0                      # reverse-mounted CUI
+    assert ipos.cui_degrees(200.0, True) == pytest.approx(160.0)
+    with pytest.raises(ValueError, match="finite"):
+        ipos.cui_degrees(float("nan"), False)
+    assert ipos.bit_names(ipos.MER_BITS, ipos.MER_OVER_CURRENT | 1) == ["CAN error", "over current"]
+    assert ipos.bit_names(ipos.DER_BITS, 1 << 12) == ["bit 12"]
