@@ -343,4 +343,5 @@ class ControlBoard:
 
     def status(self) -> dict[str, Any]:
         return {"modes": [m.value for m in self.modes], "faults": self.backend.faults(),
-                "rejected": self.rejected, "watchdog_trips": self.watchdog_trips, "backend": self.backend.kind}
+                "rejected": self.rejected, "watchdog_trips": self.watchdog_trips, "backend": self.backend.kind,
+                "hardware": self.backend.status()}

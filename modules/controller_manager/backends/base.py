@@ -100,6 +100,10 @@ class Backend(ABC):
     def faults(self) -> dict[int, str]:
         """Faulted joints and why; commands to them are refused until cleared."""
 
+    def status(self) -> dict[str, Any]:
+        """What the hardware reports beyond joint readings (drive identities, registers…)."""
+        return {}
+
     @abstractmethod
     def close(self) -> None:
         """Leave the hardware safe (drives disabled / idle) and release it."""
