@@ -87,6 +87,7 @@ class ObjectSpec(_Spec):
     close: int = Field(3, ge=0, le=31)      # closing kernel (px): fills holes
     min_area: int = Field(20, ge=1)         # px; smaller blobs are noise
     blobs: int = Field(1, ge=1, le=16)      # the N largest; published as <name>-0 … <name>-(N-1)
+    merge: bool = False                     # all pixels of the colour as one region (paint cut in pieces)
     depth_offset: float = Field(0.0, ge=0)  # mm from the seen surface to the centre, along the ray
     features: tuple[str, ...] | None = None
 
@@ -94,6 +95,12 @@ class ObjectSpec(_Spec):
     @classmethod
     def _chunk(cls, v: str) -> str:
         return validate_chunk(v, "object name")
+
+    @model_validator(mode="after")
+    def _one_merged_region(self) -> "ObjectSpec":
+        if self.merge and self.blobs != 1:
+            raise ValueError("merge makes one region of the colour: it cannot go with blobs > 1")
+        return self
 
 
 class SurfaceSpec(_Spec):

@@ -122,6 +122,13 @@ class Tracker:
             mask = cv2.morphologyEx(mask, cv2.MORPH_OPEN, opening)
         if closing is not None:
             mask = cv2.morphologyEx(mask, cv2.MORPH_CLOSE, closing)
+        if obj.merge:                  # one region of every piece, e.g. paint that an arm cuts in two
+            points = cv2.findNonZero(mask)
+            if points is None or len(points) < obj.min_area:
+                return []
+            x, y, w, h = cv2.boundingRect(points)
+            blob = self._measure(obj, mask[y:y + h, x:x + w].copy(), cv2.convexHull(points), (x, y, w, h), hsv, depth)
+            return [blob] if blob is not None else []
         # outer contours, largest first (several times faster than labelling every pixel)
         contours = sorted(cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)[0],
                           key=cv2.contourArea, reverse=True)

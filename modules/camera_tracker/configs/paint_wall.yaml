@@ -19,7 +19,7 @@ surfaces:
 objects:
   - name: paint
     colour: {hsv: [{lo: [110, 200, 200], hi: [130, 255, 255]}]}
-    close: 9              # bridges the 1 cm gaps between squares (3 px at 1.6 m): one painted region
+    merge: true           # one region of every painted piece, also when the arm cuts it in two
     min_area: 50
     features: [y, z]
 derived:
