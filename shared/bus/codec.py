@@ -23,6 +23,7 @@ _ALLOWED_KINDS = set("biuf")     # bool, signed, unsigned, float: never object a
 T = TypeVar("T", bound=msgspec.Struct)
 _REGISTRY: dict[str, type[msgspec.Struct]] = {}
 _SCHEMA_OF: dict[type, str] = {}
+_ENCODING_OF: dict[type, str] = {}
 
 
 class DecodeError(ValueError):
@@ -37,6 +38,7 @@ def message(name: str, version: int) -> Callable[[type[T]], type[T]]:
             raise ValueError(f"schema {schema} registered twice")
         _REGISTRY[schema] = cls
         _SCHEMA_OF[cls] = schema
+        _ENCODING_OF[cls] = f"{MSGPACK};{schema}"
         return cls
     return register
 
@@ -49,7 +51,10 @@ def schema_of(cls: type) -> str:
 
 
 def encoding_of(cls: type) -> str:
-    return f"{MSGPACK};{schema_of(cls)}"
+    try:
+        return _ENCODING_OF[cls]
+    except KeyError:
+        raise TypeError(f"{cls.__name__} is not a registered message (use @message)") from None
 
 
 def registered() -> dict[str, type[msgspec.Struct]]:
@@ -128,6 +133,12 @@ def decode(payload: bytes, cls: type[T], encoding: str | None = None, where: str
         raise DecodeError(f"{where}: {schema_of(cls)}: {exc}") from None
 
 
+def pack_header(seq: int, source: str) -> bytes:
+    """The attachment of a sample sent now: `[1, seq, t_ns, source]`, built without a Header object
+    because it is on every publication's path."""
+    return _ENCODER.encode((HEADER_VERSION, seq, time.time_ns(), source))
+
+
 @dataclass(frozen=True)
 class Header:
     """Sample metadata carried in the attachment: who sent it, when, and in what order."""
@@ -147,10 +158,6 @@ class Header:
         except (msgspec.DecodeError, ValueError, TypeError):
             return None
         return cls(int(seq), int(t_ns), str(source)) if version == HEADER_VERSION else None
-
-    @classmethod
-    def now(cls, seq: int, source: str) -> "Header":
-        return cls(seq, time.time_ns(), source)
 
 
 def plain(value: Any) -> Any:

@@ -13,14 +13,14 @@ import socket
 import threading
 import time
 from itertools import count
-from typing import Any, Callable, Generic, Iterator, NamedTuple, TypeVar
+from typing import Any, Callable, Generic, Iterator, TypeVar
 
 import msgspec
 import zenoh
 import zenoh.ext as zext
 
 from shared.bus import codec
-from shared.bus.codec import DecodeError, Header, decode, encode, encoding_of
+from shared.bus.codec import DecodeError, Header, decode, encode, encoding_of, pack_header
 from shared.bus.keys import alive_key, meta_key, validate_chunk, validate_key
 from shared.bus.messages import RpcReply, RpcRequest
 from shared.bus.rpc import RpcError, Vocabulary
@@ -32,10 +32,18 @@ R = TypeVar("R", bound=msgspec.Struct)
 _TEXT_ENCODINGS = ("text/plain", "zenoh/string")
 
 
-class Received(NamedTuple, Generic[T]):
-    key: str
-    msg: T
-    header: Header | None
+class Received(Generic[T]):
+    """A sample read from a subscriber: its key, its message and its header, decoded on first use
+    (most readers never look at it, and every µs after a wake-up shows in round-trip latency)."""
+
+    __slots__ = ("key", "msg", "_attachment")
+
+    def __init__(self, key: str, msg: T, attachment: bytes | None) -> None:
+        self.key, self.msg, self._attachment = key, msg, attachment
+
+    @property
+    def header(self) -> Header | None:
+        return Header.unpack(self._attachment)
 
 
 class BurstLog:
@@ -63,7 +71,7 @@ class Publisher(Generic[T]):
 
     def __init__(self, node: "Node", key: str, cls: type[T], latched: bool = True,
                  express: bool = True) -> None:
-        self.key, self.cls, self._node = key, cls, node
+        self.key, self.cls, self._source = key, cls, node.name
         encoding = zenoh.Encoding(encoding_of(cls))
         if latched:
             self._pub = zext.declare_advanced_publisher(
@@ -76,7 +84,7 @@ class Publisher(Generic[T]):
     def put(self, msg: T) -> None:
         if type(msg) is not self.cls:
             raise TypeError(f"{self.key} carries {self.cls.__name__}, not {type(msg).__name__}")
-        self._pub.put(encode(msg), attachment=Header.now(next(self._seq), self._node.name).pack())
+        self._pub.put(encode(msg), attachment=pack_header(next(self._seq), self._source))
 
     @property
     def matching(self) -> bool:
@@ -140,7 +148,8 @@ class Subscriber(Generic[T]):
             return None
         self.received += 1
         self._last = msg
-        return Received(key, msg, Header.unpack(sample.attachment.to_bytes() if sample.attachment else None))
+        attachment = sample.attachment
+        return Received(key, msg, attachment.to_bytes() if attachment is not None else None)
 
     def _on_sample(self, sample: zenoh.Sample) -> None:
         item = self._decode(sample)
