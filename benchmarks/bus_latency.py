@@ -1,7 +1,8 @@
 """Our bus layer against raw zenoh-python, measured side by side in one run.
 
-- 1 kB pub/sub round trip between two processes (p50, p99): raw Zenoh ping/pong vs our
-  Publisher/Subscriber with msgspec codec and header;
+- 1 kB pub/sub round trip between two processes (p50, p99): our Publisher/Subscriber (typed
+  msgspec codec, schema check, header) against raw Zenoh passing bytes, and against raw Zenoh
+  with the same message packed and unpacked by msgpack on both sides (what a plain client does);
 - word RPC round trip: raw `Querier.get` vs our RpcClient.call;
 - a 640×480×3 image stream at 30 Hz for 10 s: rate and drops.
 Prints ratios; the issue's targets are ours/raw ≤ 1.25 at 1 kB and ≥ 30 Hz with no drop.
@@ -17,6 +18,7 @@ import sys
 import time
 from pathlib import Path
 
+import msgpack
 import numpy as np
 import zenoh
 
@@ -43,6 +45,22 @@ def pong_raw(endpoint: str) -> None:
         s.declare_subscriber("bench/ping", lambda sample: pub.put(sample.payload))
         s.declare_queryable("bench/rpc", lambda q: q.reply("bench/rpc", q.payload))
         sys.stdin.read()   # until the parent closes our stdin
+
+
+def pong_msgpack(endpoint: str) -> None:
+    """What a plain zenoh-python + msgpack module does with each sample: decode, encode, send."""
+    seq = iter(range(10**9))
+    with zenoh.open(raw_config(None, endpoint)) as s:
+        pub = s.declare_publisher("bench/pong", express=True)
+
+        def echo(sample: zenoh.Sample) -> None:
+            body = msgpack.unpackb(sample.payload.to_bytes())
+            pub.put(msgpack.packb(body), attachment=msgpack.packb([1, next(seq), time.time_ns(), "pong"]))
+
+        s.declare_subscriber("bench/ping", echo)
+        s.declare_queryable("bench/rpc", lambda q: q.reply("bench/rpc", msgpack.packb(
+            {"ok": True, "value": msgpack.unpackb(q.payload.to_bytes())["words"][1], "error": ""})))
+        sys.stdin.read()
 
 
 def pong_ours(endpoint: str) -> None:
@@ -76,8 +94,10 @@ def spawn(kind: str, endpoint: str) -> subprocess.Popen[str]:
     return subprocess.Popen([sys.executable, __file__, "--serve", kind, endpoint], stdin=subprocess.PIPE, text=True)
 
 
-def measure_raw(endpoint: str, rounds: int) -> tuple[list[float], list[float]]:
-    proc = spawn("raw", endpoint)
+def measure_raw(endpoint: str, rounds: int, codec: bool = False) -> tuple[list[float], list[float]]:
+    """Bytes through zenoh-python; with `codec`, the same 1 kB message packed and unpacked with
+    msgpack on both sides, as a client with no project code would (tests/bus/plain_client.py)."""
+    proc = spawn("msgpack" if codec else "raw", endpoint)
     try:
         with zenoh.open(raw_config(endpoint, None)) as s:
             sub = s.declare_subscriber("bench/pong", zenoh.handlers.FifoChannel(64))
@@ -85,7 +105,8 @@ def measure_raw(endpoint: str, rounds: int) -> tuple[list[float], list[float]]:
             querier = s.declare_querier("bench/rpc", timeout=5)
             while not (pub.matching_status.matching and querier.matching_status.matching):
                 time.sleep(0.01)
-            payload = bytes(1024)
+            body = {"kind": "ping", "source": "ping", "text": "x" * 990, "data": {}, "stamp": 0.0}
+            payload = msgpack.packb(body) if codec else bytes(1024)
             for _ in range(50):                       # until the pong's publisher sees us
                 pub.put(payload)
                 if sub.try_recv() is not None:
@@ -93,8 +114,20 @@ def measure_raw(endpoint: str, rounds: int) -> tuple[list[float], list[float]]:
                 time.sleep(0.05)
             while sub.try_recv() is not None:
                 pass
-            return (timed(lambda: (pub.put(payload), sub.recv()), rounds, 200),
-                    timed(lambda: list(querier.get(payload=payload)), rounds // 4, 50))
+            if not codec:
+                return (timed(lambda: (pub.put(payload), sub.recv()), rounds, 200),
+                        timed(lambda: list(querier.get(payload=payload)), rounds // 4, 50))
+            seq = iter(range(10**9))
+
+            def ping() -> None:
+                pub.put(msgpack.packb(body), attachment=msgpack.packb([1, next(seq), time.time_ns(), "ping"]))
+                msgpack.unpackb(sub.recv().payload.to_bytes())
+
+            def call() -> None:
+                reply = next(iter(querier.get(payload=msgpack.packb({"words": ["echo", "x" * 1000]}))))
+                msgpack.unpackb(reply.ok.payload.to_bytes())
+
+            return timed(ping, rounds, 200), timed(call, rounds // 4, 50)
     finally:
         proc.stdin.close()
         proc.wait(timeout=10)
@@ -164,18 +197,20 @@ def main() -> None:
     p.add_argument("--serve", nargs=2, metavar=("KIND", "ENDPOINT"), help=argparse.SUPPRESS)
     args = p.parse_args()
     if args.serve:
-        {"raw": pong_raw, "ours": pong_ours, "images": count_images}[args.serve[0]](args.serve[1])
+        {"raw": pong_raw, "msgpack": pong_msgpack, "ours": pong_ours, "images": count_images}[args.serve[0]](args.serve[1])
         return
-    runs: dict[str, list[tuple[list[float], list[float]]]] = {"raw": [], "ours": []}
-    for _ in range(args.repeats):      # interleaved, so both sides see the same machine load
+    runs: dict[str, list[tuple[list[float], list[float]]]] = {"raw": [], "raw+msgpack": [], "ours": []}
+    for _ in range(args.repeats):      # interleaved, so all sides see the same machine load
         runs["raw"].append(measure_raw(free_endpoint(), args.rounds))
+        runs["raw+msgpack"].append(measure_raw(free_endpoint(), args.rounds, codec=True))
         runs["ours"].append(measure_ours(free_endpoint(), args.rounds))
+    print(f"medians of {args.repeats} interleaved runs; µs")
     for what, index in (("1 kB pub/sub RTT", 0), ("RPC round trip  ", 1)):
-        raw = [percentiles(r[index]) for r in runs["raw"]]
-        ours = [percentiles(r[index]) for r in runs["ours"]]
-        (r50, r99), (o50, o99) = np.median(raw, axis=0), np.median(ours, axis=0)
-        print(f"{what}, µs  raw p50 {r50:7.1f} p99 {r99:7.1f} | ours p50 {o50:7.1f} p99 {o99:7.1f}"
-              f" | ratio p50 {o50 / r50:.2f} p99 {o99 / r99:.2f}  (median of {args.repeats} interleaved runs)")
+        (o50, o99) = np.median([percentiles(r[index]) for r in runs["ours"]], axis=0)
+        for base in ("raw", "raw+msgpack"):
+            (r50, r99) = np.median([percentiles(r[index]) for r in runs[base]], axis=0)
+            print(f"{what}  {base:<12} p50 {r50:7.1f} p99 {r99:7.1f} | ours p50 {o50:7.1f} p99 {o99:7.1f}"
+                  f" | ratio p50 {o50 / r50:.2f} p99 {o99 / r99:.2f}")
     rate, sent, received = image_stream(args.image_seconds)
     print(f"640×480×3 images       {rate:.1f} Hz received over {args.image_seconds:g} s;"
           f" sent {sent}, received {received}, dropped {sent - received}")
