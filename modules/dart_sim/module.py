@@ -138,9 +138,10 @@ class DartSim(Module):
         v.add("pause", lambda: self._run(False), help="stop the clock")
         v.add("run", lambda: self._run(True), help="run in real time")
         v.add("step", self._step, help="advance N steps of 1 ms (paused)", args="N")
-        v.add("set pose", self._set_pose, help="move object OBJ to x y z (m, root frame)", args="OBJ X Y Z")
-        v.add("get pose", lambda o: self._locked(self.world.pose)(str(o)).tolist(), help="object position (m)",
-              args="OBJ")
+        v.add("set pose", self._set_pose, args="OBJ X Y Z [ROLL PITCH YAW]",
+              help="move object OBJ to x y z (m, root frame), turned to roll pitch yaw (deg, fixed axes x y z) "
+                   "or keeping its orientation")
+        v.add("get pose", self._get_pose, help="object position (m) and roll pitch yaw (deg)", args="OBJ")
         v.add("attach", lambda o, p: self._locked(self.world.attach)(str(o), str(p)),
               help="put object OBJ in the hand of PART", args="OBJ PART")
         v.add("detach", lambda o: self._locked(self.world.detach)(str(o)), help="release object OBJ", args="OBJ")
@@ -171,10 +172,16 @@ class DartSim(Module):
             self.world.step(n)
             return self.world.time
 
-    def _set_pose(self, obj: str, x: float, y: float, z: float) -> str:
-        if not all(isinstance(c, (int, float)) for c in (x, y, z)):
-            raise RpcError(f"set pose {obj}: x y z must be numbers (m), got {x!r} {y!r} {z!r}")
-        return self._locked(self.world.set_pose)(str(obj), np.array([x, y, z], float))
+    def _set_pose(self, obj: str, *numbers: Any) -> str:
+        if len(numbers) not in (3, 6) or not all(isinstance(c, (int, float)) for c in numbers):
+            raise RpcError(f"set pose {obj}: needs x y z (m) and optionally roll pitch yaw (deg), all numbers; "
+                           f"got {' '.join(map(repr, numbers))}")
+        rpy = np.array(numbers[3:], float) if len(numbers) == 6 else None
+        return self._locked(self.world.set_pose)(str(obj), np.array(numbers[:3], float), rpy)
+
+    def _get_pose(self, obj: str) -> list[float]:
+        pose = lambda name: np.concatenate([self.world.pose(name), self.world.orientation(name)]).tolist()
+        return self._locked(pose)(str(obj))
 
     def _scene_state(self) -> SceneState:
         with self.lock:

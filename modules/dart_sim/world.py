@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 
 import dartpy as dart
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from shared.robot.model import Part, Robot
 
@@ -168,7 +169,7 @@ class SimWorld:
         for name in list(self.held):
             self.detach(name)
         for spec in self.scene.objects:
-            self.objects[spec.name].setTranslation(np.array(spec.position, float))
+            self._place(self.objects[spec.name], np.array(spec.position, float), np.zeros(3))
             if spec.attached_to:
                 self.attach(spec.name, spec.attached_to)
         if self.wall:
@@ -268,17 +269,36 @@ class SimWorld:
             self._squares[i].getVisualAspect().setRGB(np.array(self.wall.spec.painted_colour) / 255.0)
 
     # -- objects -----------------------------------------------------------------------------------
-    def set_pose(self, name: str, xyz: np.ndarray) -> None:
+    def set_pose(self, name: str, xyz: np.ndarray, rpy_deg: np.ndarray | None = None) -> None:
+        """Puts a free object at `xyz` (m, root frame), turned to `rpy_deg` (roll about x, pitch
+        about y, yaw about z, fixed axes, degrees) or, without it, keeping its orientation."""
         xyz = np.asarray(xyz, float).reshape(-1)
         if xyz.size != 3 or not np.isfinite(xyz).all():
             raise CommandError(f"set pose {name}: needs 3 finite numbers (m), got {xyz.tolist()}")
+        if rpy_deg is not None:
+            rpy_deg = np.asarray(rpy_deg, float).reshape(-1)
+            if rpy_deg.size != 3 or not np.isfinite(rpy_deg).all():
+                raise CommandError(f"set pose {name}: roll pitch yaw must be 3 finite numbers (deg), "
+                                   f"got {rpy_deg.tolist()}")
         f = self.obj(name)
         if name in self.held:
             raise CommandError(f"{name} is held by {self.held[name]}; detach it first")
-        f.setTranslation(xyz)
+        self._place(f, xyz, self.orientation(name) if rpy_deg is None else rpy_deg)
+
+    @staticmethod
+    def _place(f: dart.dynamics.SimpleFrame, xyz: np.ndarray, rpy_deg: np.ndarray) -> None:
+        pose = dart.math.Isometry3.Identity()
+        pose.set_rotation(Rotation.from_euler("xyz", rpy_deg, degrees=True).as_matrix())
+        pose.set_translation(xyz)
+        f.setRelativeTransform(pose)
 
     def pose(self, name: str) -> np.ndarray:
+        """Object position (m, root frame)."""
         return self.obj(name).getWorldTransform().translation()
+
+    def orientation(self, name: str) -> np.ndarray:
+        """Object roll pitch yaw (deg, fixed axes x y z, as `set_pose` takes them) in the root frame."""
+        return Rotation.from_matrix(self.obj(name).getWorldTransform().rotation()).as_euler("xyz", degrees=True)
 
     def attach(self, name: str, part: str) -> None:
         """Puts the object in the part's hand at its grip offset from the tool point."""

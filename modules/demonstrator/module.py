@@ -20,7 +20,7 @@ from .actions import ACTIONS, RATE, Demonstration, demonstration
 
 
 class Demonstrator(Module):
-    """Scripted demonstrations of CLEAN, MOVE, PAINT and the block task in the simulator."""
+    """Scripted demonstrations of CLEAN, MOVE, PAINT, ROTATE and the block task in the simulator."""
     name = "demonstrator"
     period = 1.0 / RATE
 
@@ -71,7 +71,8 @@ class Demonstrator(Module):
 
     def _pose(self, demo: Demonstration, k: int) -> None:
         for obj, path in demo.paths.items():
-            self.sim.call("set", "pose", obj, *map(float, path[k]))
+            turn = demo.rpy[obj][k] if obj in demo.rpy else ()
+            self.sim.call("set", "pose", obj, *map(float, path[k]), *map(float, turn))
 
     def update(self) -> None:
         try:
