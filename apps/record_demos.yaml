@@ -5,7 +5,7 @@
 #   cgda learn demos/clean/*/tracker/marker/features/data.log --name clean --library actions
 # The marker's actions happen where TEO's left arm reaches, so what is recorded TEO can redo.
 # For ROTATE (a blue bar turned about the camera's axis; features x y z in mm and angle in deg):
-# demonstrator action rotate, tracker config modules/demonstrator/trackers/rotate.yaml, recorder
+# demonstrator action rotate, tracker config modules/camera_tracker/configs/rotate.yaml, recorder
 # key tracker/bar/features and action rotate, tracker ready key tracker/bar/features.
 # For the block task: demonstrator action blocks, tracker config blocks.yaml, recorder key
 # tracker/blocks/features (13 features per sample).

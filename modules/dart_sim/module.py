@@ -73,6 +73,7 @@ class DartSim(Module):
         self.setpoints = self.node.subscriber(self.key("hw", "*", "setpoint"), msg.JointCommand, depth=64,
                                               latched=False)
         self.scene_pub = self.node.publisher(self.key("scene", "state"), SceneState)
+        self.camera: DepthCamera | None = None
         self.node.serve(self.key("sim", "rpc"), self._vocabulary())
         self._camera_stop = threading.Event()
         self.frames = 0
@@ -146,7 +147,13 @@ class DartSim(Module):
               help="put object OBJ in the hand of PART", args="OBJ PART")
         v.add("detach", lambda o: self._locked(self.world.detach)(str(o)), help="release object OBJ", args="OBJ")
         v.add("scene", self._scene_words, help="painted squares, order, %, object positions")
+        v.add("camera", self._camera_pose, help="root ← optical frame of the Xtion (4×4, m): a tracker's extrinsics")
         return v
+
+    def _camera_pose(self) -> list[list[float]]:
+        if self.camera is None:
+            raise RpcError("this simulator runs without a camera (--no-camera)")
+        return self.camera.pose.tolist()
 
     def _locked(self, fn):
         def call(*args: Any) -> Any:

@@ -162,7 +162,7 @@ def test_record_demos_app_end_to_end_then_cgda_learn(tmp_path: Path) -> None:
 @pytest.mark.timeout(90)
 def test_recorded_rotate_demonstrations_give_an_angle_trajectory_cgda_learn_generalizes(tmp_path: Path) -> None:
     files = _record(tmp_path, "rotate", {
-        "tracker": {"tracker": "modules/demonstrator/trackers/rotate.yaml"},
+        "tracker": {"tracker": "modules/camera_tracker/configs/rotate.yaml"},
         "recorder": {"key": "tracker/bar/features", "action": "rotate"},
         "demonstrator": dict(action="rotate", count=3, duration=2.0, bad=1)})
     angles = [np.loadtxt(f)[:, 5] for f in files]                       # id, stamp, x y z, angle

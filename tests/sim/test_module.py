@@ -8,9 +8,13 @@ from typing import Iterator
 import numpy as np
 import pytest
 
+from modules.dart_sim.camera import DepthCamera
 from modules.dart_sim.module import SceneState
 from modules.dart_sim.rollout import RolloutReply, RolloutRequest, spread_rollouts
+from modules.dart_sim.scene import load_scene
+from modules.dart_sim.world import SimWorld
 from shared.bus import RpcError
+from shared.robot import load_robot
 from shared.bus import messages as msg
 from tests.support import Bus, wait_until
 
@@ -58,7 +62,7 @@ def test_simulator_process_end_to_end(bus: Bus) -> None:
     # sim RPC
     assert sim.call("detach", "marker") == "ok"
     assert sim.call("set", "pose", "marker", 0.5, 0.0, 0.4) == "ok"
-    np.testing.assert_allclose(sim.call("get", "pose", "marker"), [0.5, 0.0, 0.4])
+    np.testing.assert_allclose(sim.call("get", "pose", "marker")[:3], [0.5, 0.0, 0.4])
     for words in (("attach", "marker", "leftLeg"), ("get", "pose", "ghost"), ("step", 10)):
         with pytest.raises(RpcError):
             sim.call(*words)
@@ -67,6 +71,9 @@ def test_simulator_process_end_to_end(bus: Bus) -> None:
     assert abs(sim.call("step", 100) - t - 0.1) < 1e-9
     assert sim.call("run") == "running"
     assert sim.call("scene")["squares"] == 16
+    scene_spec = load_scene("paint_wall")
+    expected = DepthCamera(scene_spec.camera, SimWorld(load_robot("teo"), scene_spec).camera_mount()).pose
+    np.testing.assert_allclose(sim.call("camera"), expected, atol=1e-9)      # a tracker's extrinsics
     assert wait_until(lambda: scene.latest() is not None and scene.latest().squares == 16, 5)
 
     # the camera publishes at ≥ 25 Hz while the arm moves and another process keeps a core busy
