@@ -6,6 +6,7 @@ import itertools
 import os
 import subprocess
 import sys
+import threading
 import time
 import uuid
 from pathlib import Path
@@ -29,6 +30,7 @@ class Bus:
                                                                     connect=()), presence=False)
         self._nodes: list[Node] = [self.router]
         self._procs: list[subprocess.Popen[bytes]] = []
+        self._outputs: dict[int, tuple[list[bytes], threading.Thread]] = {}
 
     def settings(self, **kw: object) -> BusSettings:
         base = dict(connect=(self.endpoint,), namespace=self.namespace)
@@ -48,13 +50,24 @@ class Bus:
         proc = subprocess.Popen([sys.executable, *argv], env=self.env(), cwd=ROOT,
                                 stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
         self._procs.append(proc)
+        lines: list[bytes] = []       # drained all along: a full pipe would block the module's logging
+        reader = threading.Thread(target=lambda: lines.extend(iter(proc.stdout.readline, b"")), daemon=True)
+        reader.start()
+        self._outputs[proc.pid] = (lines, reader)
         if name:
             presence = self.router.watch_presence()
             if not presence.wait(lambda alive: name in alive, ready_timeout):
                 proc.kill()
-                out = proc.communicate(timeout=5)[0].decode(errors="replace")
-                raise AssertionError(f"{name} did not come up within {ready_timeout} s:\n{out}")
+                raise AssertionError(f"{name} did not come up within {ready_timeout} s:\n{self.output(proc, 5)}")
         return proc
+
+    def output(self, proc: subprocess.Popen[bytes], wait: float | None = None) -> str:
+        """What `proc` printed so far, or in all once it has exited within `wait` seconds."""
+        lines, reader = self._outputs[proc.pid]
+        if wait is not None:
+            proc.wait(timeout=wait)
+            reader.join(timeout=wait)
+        return b"".join(lines).decode(errors="replace")
 
     def close(self) -> None:
         for proc in self._procs:
@@ -65,8 +78,7 @@ class Bus:
                 except subprocess.TimeoutExpired:
                     proc.kill()
                     proc.wait()
-            if proc.stdout:
-                proc.stdout.close()
+            self._outputs[proc.pid][1].join(timeout=3)
         for node in reversed(self._nodes):
             node.close()
 

@@ -57,7 +57,7 @@ def test_echo_reports_bad_samples_and_goes_on(bus: Bus) -> None:
     pub.put(b"\x81\xa4mode\xa3pos", encoding=zenoh.Encoding("application/msgpack;cgda.JointCommand/1"))
     pub.put(msgspec.msgpack.encode({"gain": 2.5}), encoding=zenoh.Encoding("application/msgpack;other.Gain/3"))
     pub.put(b"hello there", encoding=zenoh.Encoding("text/plain"))
-    out = echo.communicate(timeout=15)[0].decode()
+    out = bus.output(echo, wait=15)
     assert echo.returncode == 0, out
     assert "cgda echo: bad sample: t/raw: cgda.JointCommand/1: Object missing required field `values`" in out
     assert "--- t/raw  other.Gain/3\ngain: 2.5" in out and "hello there" in out
@@ -66,17 +66,12 @@ def test_echo_reports_bad_samples_and_goes_on(bus: Bus) -> None:
 def test_hz_measures_a_pub_stream(bus: Bus) -> None:
     pub = bus.spawn(*TOOLS, "pub", "t/beat", "cgda.Event", "kind=beat", "source=test", "--rate", "20")
     hz = bus.spawn(*TOOLS, "hz", "t/beat", "--window", "2")
-    rates: list[float] = []
-    lines: list[str] = []
-    while len(rates) < 2:
-        line = hz.stdout.readline().decode()
-        assert line, f"hz ended early: {''.join(lines)}"
-        lines.append(line)
-        if line.startswith("average rate:"):
-            rates.append(float(line.split(":")[1]))
+    assert wait_until(lambda: bus.output(hz).count("average rate:") >= 2, 20), f"hz: {bus.output(hz)}"
     for proc in (hz, pub):
         proc.send_signal(signal.SIGINT)
-    rest = hz.communicate(timeout=10)[0].decode() + pub.communicate(timeout=10)[0].decode()
+    rest = bus.output(hz, wait=10) + bus.output(pub, wait=10)
+    lines = bus.output(hz).splitlines()
+    rates = [float(line.split(":")[1]) for line in lines if line.startswith("average rate:")]
     assert hz.returncode == 0 and pub.returncode == 0 and "Traceback" not in rest, rest
     assert all(12 < r < 28 for r in rates), lines     # a 20 Hz stream on a busy 2-core machine
     assert any(line.startswith("\tmin: ") and "std dev:" in line for line in lines)

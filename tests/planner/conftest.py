@@ -22,14 +22,14 @@ def paint_demos(tmp_path: Path) -> Path:
     return folder
 
 
-def wait_for_file(path: Path, timeout: float, proc=None) -> dict:
-    """The JSON in `path` once it exists; fails early if `proc` ends first."""
+def wait_for_file(path: Path, timeout: float, proc=None, bus=None) -> dict:
+    """The JSON in `path` once it exists; fails early, with its output, if `proc` of `bus` ends first."""
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
         if path.exists():
             return json.loads(path.read_text())
         if proc is not None and proc.poll() is not None:
-            out = proc.stdout.read().decode(errors="replace") if proc.stdout else ""
+            out = bus.output(proc) if bus is not None else ""
             raise AssertionError(f"the planner exited with {proc.returncode} before {path.name}:\n{out[-3000:]}")
         time.sleep(0.05)
     raise AssertionError(f"no {path} within {timeout} s")

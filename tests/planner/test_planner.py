@@ -76,7 +76,7 @@ def test_a_killed_planner_resumes_from_its_checkpoint(bus, tmp_path, paint_demos
     assert not (run / "summary.json").exists()
 
     resumed = start_planner(bus, tmp_path, "--resume", "--exit")
-    summary = wait_for_file(run / "summary.json", 60, resumed)
+    summary = wait_for_file(run / "summary.json", 60, resumed, bus)
     assert resumed.wait(timeout=15) == 0                           # --exit: the job's success is the exit code
     assert summary["resumed_from_point"] == len(before)
     after = json.loads(checkpoint.read_text())["steps"]

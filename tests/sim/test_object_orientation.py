@@ -56,7 +56,7 @@ def test_the_camera_draws_the_turned_bar_at_the_angle_the_tracker_reads(demos_wo
     w = demos_world
     w.reset()
     cam = DepthCamera(w.scene.camera, w.camera_mount())
-    tracker = Tracker(load_config(ROOT / "modules" / "demonstrator" / "trackers" / "rotate.yaml"))
+    tracker = Tracker(load_config(ROOT / "modules" / "camera_tracker" / "configs" / "rotate.yaml"))
     for angle in (-60.0, -35.0, 0.0, 20.0, 55.0, 80.0):
         w.set_pose("bar", [0.66, -0.2, 0.42], turned_about_view(np.array([angle]))[0])
         rgb, depth = cam.render(w.primitives())

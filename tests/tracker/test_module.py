@@ -68,12 +68,12 @@ def test_module_tracks_bus_frames_with_their_stamps_and_survives_bad_ones(bus, t
 def test_module_refuses_to_start_on_a_bad_config_or_missing_video(bus, tmp_path: Path) -> None:
     (tmp_path / "t.yaml").write_text("objects: [{name: m, colour: {hsv: [{lo: [0, 0, 0], hi: [200, 255, 255]}]}}]")
     proc = bus.spawn("-m", "modules.camera_tracker", "--tracker", str(tmp_path / "t.yaml"))
-    out = proc.communicate(timeout=20)[0].decode()
+    out = bus.output(proc, wait=20)
     assert proc.returncode == 1 and "t.yaml:1: objects[0].colour.hsv[0]: H range [0, 200]" in out
     (tmp_path / "ok.yaml").write_text("camera: {depth: false}\nobjects: [{name: m, colour: {algorithm: redMinusGreen}}]")
     proc = bus.spawn("-m", "modules.camera_tracker", "--tracker", str(tmp_path / "ok.yaml"),
                      "--source", str(tmp_path / "missing.avi"))
-    out = proc.communicate(timeout=20)[0].decode()
+    out = bus.output(proc, wait=20)
     assert proc.returncode == 1 and "missing.avi: no such video file or image folder" in out
 
 

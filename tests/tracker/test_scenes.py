@@ -47,7 +47,7 @@ def test_the_demos_scene_camera_sees_marker_bar_and_blocks(teo) -> None:
     scene = ROOT / "modules" / "demonstrator" / "scenes" / "demos.yaml"
     assert load_scene(scene).camera.pitch_deg == 25                       # what the configs' extrinsics assume
     seen(teo, scene, CONFIGS / "marker.yaml", ["marker"])
-    seen(teo, scene, ROOT / "modules" / "demonstrator" / "trackers" / "rotate.yaml", ["bar"])
+    seen(teo, scene, ROOT / "modules" / "camera_tracker" / "configs" / "rotate.yaml", ["bar"])
     f, world = seen(teo, scene, CONFIGS / "blocks.yaml", ["red", "green"])
     for name in ("red", "green"):                                           # not the blue bar
         assert np.linalg.norm([f[name][c] for c in "xyz"] - world.pose(name) * 1000) < 15.0
