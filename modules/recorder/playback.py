@@ -115,6 +115,8 @@ class Player(Module):
         parser.add_argument("--key-prefix", default="", help="prepended to every key")
         parser.add_argument("--paused", action="store_true", help="wait for 'play' over RPC")
         parser.add_argument("--exit-at-end", action="store_true", help="end the module when playback ends")
+        parser.add_argument("--wait", type=float, default=2.0,
+                            help="seconds to wait for a subscriber on every key before playing starts")
 
     def configure(self, args: argparse.Namespace) -> None:
         self.streams = read_demonstration(args.folder, args.number)
@@ -126,6 +128,7 @@ class Player(Module):
         self.sent = [0] * len(self.streams)
         self.loops = 0
         self.playing = not args.paused
+        self._subscribers_by = time.monotonic() + args.wait   # a recorder that just started must not miss the start
         self._t0 = time.monotonic()
         self._elapsed = 0.0
         self.vocabulary.add("play", self._play, help="start or resume playback")
@@ -137,6 +140,10 @@ class Player(Module):
     def update(self) -> None:
         if not self.playing:
             return
+        if self._subscribers_by is not None:
+            if not all(p.matching for p in self.pubs) and time.monotonic() < self._subscribers_by:
+                return
+            self._subscribers_by, self._t0 = None, time.monotonic()
         self._elapsed = time.monotonic() - self._t0
         for k, i in self.schedule.due(self._elapsed):
             self.pubs[k].put(self.streams[k].message(i))
@@ -168,5 +175,6 @@ class Player(Module):
 
     def status(self) -> dict[str, Any]:
         return {"playing": self.playing, "elapsed": self._elapsed, "duration": self.schedule.duration,
+                "subscribed": {p.key: p.matching for p in self.pubs},
                 "loops": self.loops, "sent": {p.key: n for p, n in zip(self.pubs, self.sent)},
                 "finished": self.schedule.finished}
