@@ -150,12 +150,12 @@ def throughput(node: Node, workers: Workers, batch: int, scene: str) -> tuple[fl
     arm = load_robot("teo").part("rightArm")
     rng = np.random.default_rng(0)
     features = FeatureMap(("painted", "painted_Y", "painted_Z"), load_scene(scene).wall)
-    evaluate = SimRollouts(node, "rightArm", JOINTS, np.zeros(arm.dof), features)
     rates = []
     for n in (1, 2):
         workers.stop_all()
         for k in range(n):
             workers.start(f"w{k}", scene)
+        evaluate = SimRollouts(node, "rightArm", JOINTS, np.zeros(arm.dof), features)   # sees the n workers
         Q = rng.uniform(arm.lower[JOINTS], arm.upper[JOINTS], (batch, 16, len(JOINTS)))
         evaluate(Q)                                        # warm-up: discovery, first queries
         t0, reps = time.perf_counter(), 5
