@@ -16,7 +16,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any, NamedTuple, TypeVar
 
-from pydantic import BaseModel, ValidationError
+from pydantic import BaseModel, ConfigDict, ValidationError
 from pydantic_core import ErrorDetails
 from ruamel.yaml import YAML
 from ruamel.yaml.error import MarkedYAMLError, YAMLError
@@ -26,6 +26,11 @@ __all__ = ["YamlFileError", "Location", "read_yaml", "locate", "problem", "descr
 
 Model = TypeVar("Model", bound=BaseModel)
 Loc = Sequence[int | str]
+
+
+class Spec(BaseModel):
+    """The base of every model read from a file: an unknown field is an error, values are frozen."""
+    model_config = ConfigDict(extra="forbid", frozen=True)
 
 
 class YamlFileError(ValueError):

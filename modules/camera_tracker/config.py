@@ -27,10 +27,11 @@ from pathlib import Path
 from typing import Annotated, Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+from pydantic import Field, field_validator, model_validator
 
 from shared.bus import validate_chunk
-from shared.yamlfile import YamlFileError, read_yaml, validate
+from shared.camera import Intrinsics
+from shared.yamlfile import Spec, YamlFileError, read_yaml, validate
 
 BLOB_FEATURES = (("u", "px"), ("v", "px"), ("area", "px"), ("hue", "hsv"), ("saturation", "hsv"),
                  ("value", "hsv"), ("angle", "deg"), ("bx", "px"), ("by", "px"), ("bw", "px"), ("bh", "px"))
@@ -44,11 +45,7 @@ class ConfigError(YamlFileError):
     """A tracker config that cannot be used; each line of the message names the file, line and field."""
 
 
-class _Spec(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
-
-
-class HSVRange(_Spec):
+class HSVRange(Spec):
     """Inclusive OpenCV HSV bounds: H in 0..180, S and V in 0..255."""
     lo: Triple
     hi: Triple
@@ -63,7 +60,7 @@ class HSVRange(_Spec):
         return self
 
 
-class ColourSpec(_Spec):
+class ColourSpec(Spec):
     """What counts as the colour: HSV ranges (any of them), or one of the lab's ColorRegionDetector
     algorithms: an RGB channel minus another, above `threshold`."""
     algorithm: Literal["hsv", "redMinusGreen", "redMinusBlue", "greenMinusRed", "greenMinusBlue",
@@ -80,7 +77,7 @@ class ColourSpec(_Spec):
         return self
 
 
-class ObjectSpec(_Spec):
+class ObjectSpec(Spec):
     name: Name
     colour: ColourSpec
     open: int = Field(3, ge=0, le=31)       # morphological opening kernel (px): removes specks
@@ -103,7 +100,7 @@ class ObjectSpec(_Spec):
         return self
 
 
-class SurfaceSpec(_Spec):
+class SurfaceSpec(Spec):
     """A surface whose painted share is a feature: paint / (paint + bare) pixels inside `region`."""
     name: Name
     bare: ColourSpec
@@ -124,7 +121,7 @@ class SurfaceSpec(_Spec):
         return v
 
 
-class DerivedFeature(_Spec):
+class DerivedFeature(Spec):
     """value: a; diff: a − b; absdiff: |a − b| (a, b as `object.feature`); distance: between
     objects a and b (their x y z)."""
     name: Name
@@ -139,7 +136,7 @@ class DerivedFeature(_Spec):
         return self
 
 
-class DerivedSpec(_Spec):
+class DerivedSpec(Spec):
     name: Name
     features: tuple[DerivedFeature, ...] = Field(min_length=1)
 
@@ -149,17 +146,11 @@ class DerivedSpec(_Spec):
         return validate_chunk(v, "derived group name")
 
 
-class CameraSpec(_Spec):
-    width: int = Field(640, gt=0)
-    height: int = Field(480, gt=0)
-    fx: float = Field(525.0, gt=0)
-    fy: float = Field(525.0, gt=0)
-    cx: float = 319.5
-    cy: float = 239.5
+class CameraSpec(Intrinsics):
     depth: bool = True                      # frames come with a registered depth image (mm)
 
 
-class TrackerConfig(_Spec):
+class TrackerConfig(Spec):
     camera: CameraSpec = CameraSpec()
     extrinsics: tuple[tuple[float, float, float, float], ...] | None = None
     objects: tuple[ObjectSpec, ...] = ()

@@ -10,9 +10,10 @@ from pathlib import Path
 from typing import Annotated, Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, field_validator
+from pydantic import Field, field_validator
 
-from shared.yamlfile import YamlFileError, read_yaml, validate
+from shared.camera import Intrinsics
+from shared.yamlfile import Spec, YamlFileError, read_yaml, validate
 
 SCENES_DIR = Path(__file__).resolve().parents[2] / "apps" / "scenes"
 
@@ -25,11 +26,7 @@ class SceneError(YamlFileError):
     """A scene file that cannot be used; the message names the file, line and field."""
 
 
-class _Spec(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
-
-
-class WallSpec(_Spec):
+class WallSpec(Spec):
     """A grid of squares in a vertical plane facing the robot (normal along root −x)."""
     origin: Vec3 = (0.6, -0.8, 0.32)       # centre of square 0 (bottom row, first column)
     rows: int = Field(4, ge=1)             # along +z
@@ -41,7 +38,7 @@ class WallSpec(_Spec):
     painted_colour: Colour = (0, 0, 255)
 
 
-class ObjectSpec(_Spec):
+class ObjectSpec(Spec):
     name: str
     shape: Literal["box", "sphere", "cylinder"]
     size: tuple[float, ...]                # box: x y z; sphere: radius; cylinder: radius height
@@ -59,7 +56,7 @@ class ObjectSpec(_Spec):
         return v
 
 
-class CameraSpec(_Spec):
+class CameraSpec(Intrinsics):
     """Xtion-like RGB-D camera: on the head at the robot body `frame` (its optical frame, as the
     robot file places it), or at `position` (a camera standing in the room, or the head of a robot
     without a camera frame) looking along root +x. Either is then panned by `yaw_deg` and tilted by
@@ -68,19 +65,13 @@ class CameraSpec(_Spec):
     position: Vec3 | None = None
     yaw_deg: float = Field(0.0, ge=-90, le=90)     # pan to the robot's left (about root z, up)
     pitch_deg: float = Field(0.0, ge=-90, le=90)   # then tilt down (about the panned optical x)
-    width: int = Field(640, gt=0)
-    height: int = Field(480, gt=0)
-    fx: float = Field(525.0, gt=0)
-    fy: float = Field(525.0, gt=0)
-    cx: float = 319.5
-    cy: float = 239.5
     near: float = Field(0.4, gt=0)         # clip planes of the Xtion, m
     far: float = Field(4.5, gt=0)
     rate: float = Field(30.0, gt=0)        # Hz
     background: Colour = (30, 30, 30)
 
 
-class SceneSpec(_Spec):
+class SceneSpec(Spec):
     robot: str = "teo"
     wall: WallSpec | None = None
     objects: tuple[ObjectSpec, ...] = ()

@@ -12,9 +12,9 @@ from pathlib import Path
 from typing import Annotated, Any, Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+from pydantic import Field, field_validator, model_validator
 
-from shared.yamlfile import YamlFileError, read_yaml, validate
+from shared.yamlfile import Spec, YamlFileError, read_yaml, validate
 
 from .model import Body, DHLink, Drive, Friction, Inertial, Joint, Part, Robot, Shape
 
@@ -48,11 +48,7 @@ def _rigid(m: Matrix4, what: str) -> np.ndarray:
     return T
 
 
-class _Spec(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
-
-
-class InertialSpec(_Spec):
+class InertialSpec(Spec):
     mass: NonNegative = 0.0
     com: Vec3 = (0.0, 0.0, 0.0)
     inertia: tuple[Real, Real, Real, Real, Real, Real] = (0.0,) * 6   # ixx iyy izz ixy ixz iyz
@@ -78,7 +74,7 @@ class InertialSpec(_Spec):
         return Inertial(mass=self.mass, com=R.T @ (np.array(self.com) - p), inertia=R.T @ self.tensor() @ R)
 
 
-class ShapeSpec(_Spec):
+class ShapeSpec(Spec):
     box: Vec3 | None = None
     cylinder: tuple[Positive, Positive] | None = None     # radius, length (along z)
     sphere: Positive | None = None
@@ -122,7 +118,7 @@ class BodySpec(InertialSpec):
         return v
 
 
-class DriveSpec(_Spec):
+class DriveSpec(Spec):
     can_id: CanId
     absolute_encoder_id: CanId | None = None
     encoder_pulses: Annotated[int, Field(strict=True, gt=0)] = 4096
@@ -133,12 +129,12 @@ class DriveSpec(_Spec):
     sampling_period: Positive = 0.001
 
 
-class FrictionSpec(_Spec):
+class FrictionSpec(Spec):
     coulomb: NonNegative = 0.0
     viscous: NonNegative = 0.0
 
 
-class DHSpec(_Spec):
+class DHSpec(Spec):
     offset: Real
     d: Real
     a: Real
@@ -146,7 +142,7 @@ class DHSpec(_Spec):
     mass: NonNegative = 0.0
 
 
-class JointSpec(_Spec):
+class JointSpec(Spec):
     name: Name
     limits: tuple[Real, Real]
     max_velocity: Positive = 50.0
@@ -176,7 +172,7 @@ class JointSpec(_Spec):
         return self.drive.peak_current * self.drive.torque_constant * self.drive.gear_ratio
 
 
-class PartSpec(_Spec):
+class PartSpec(Spec):
     parent: Name | None = None
     link_radius: Positive = 0.04
     base: Matrix4
@@ -191,7 +187,7 @@ class PartSpec(_Spec):
         return v
 
 
-class RobotSpec(_Spec):
+class RobotSpec(Spec):
     name: Name
     description: str = ""
     bodies: tuple[BodySpec, ...] = Field(min_length=1)
