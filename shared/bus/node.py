@@ -237,6 +237,7 @@ class Node:
         self.session = open_session(self.settings)
         self.keys: dict[str, set[str]] = {"pub": set(), "sub": set(), "rpc": set()}
         self._closers: list[Callable[[], None]] = []
+        self._workers: list[threading.Thread] = []
         self._queriers: dict[tuple[str, float], zenoh.Querier] = {}
         self._busy = threading.Condition()   # counts queries being answered, so close() lets them finish
         self._inflight = 0
@@ -342,7 +343,9 @@ class Node:
                         self._inflight -= 1
                         self._busy.notify_all()
 
-        threading.Thread(target=worker, name=f"rpc:{key}", daemon=True).start()
+        thread = threading.Thread(target=worker, name=f"rpc:{key}", daemon=True)
+        thread.start()
+        self._workers.append(thread)
 
     # -- presence ------------------------------------------------------------------------------
     def announce(self) -> None:
@@ -387,6 +390,9 @@ class Node:
             fn()
         self._token = None
         self.session.close()
+        for thread in self._workers:   # out of Rust before the interpreter ends: a daemon thread
+            if thread is not threading.current_thread():   # still inside recv() at exit aborts
+                thread.join(timeout=1.0)                    # the process (SIGABRT)
 
     def __enter__(self) -> "Node":
         return self
