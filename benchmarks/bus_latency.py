@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import subprocess
 import sys
 import time
@@ -90,8 +91,15 @@ def timed(round_trip, rounds: int, warmup: int) -> list[float]:
     return out
 
 
+PONG_CPU = 0
+"""The core the far side runs on; the measuring side is pinned to core 0. Where the two processes
+run decides a round trip more than anything else (about 60 µs on one core, 180 µs across two,
+for raw Zenoh alike), so every contender is measured with the same placement."""
+
+
 def spawn(kind: str, endpoint: str) -> subprocess.Popen[str]:
-    return subprocess.Popen([sys.executable, __file__, "--serve", kind, endpoint], stdin=subprocess.PIPE, text=True)
+    return subprocess.Popen(["taskset", "-c", str(PONG_CPU), sys.executable, __file__, "--serve", kind, endpoint],
+                            stdin=subprocess.PIPE, text=True)
 
 
 def measure_raw(endpoint: str, rounds: int, codec: bool = False) -> tuple[list[float], list[float]]:
@@ -199,18 +207,26 @@ def main() -> None:
     if args.serve:
         {"raw": pong_raw, "msgpack": pong_msgpack, "ours": pong_ours, "images": count_images}[args.serve[0]](args.serve[1])
         return
-    runs: dict[str, list[tuple[list[float], list[float]]]] = {"raw": [], "raw+msgpack": [], "ours": []}
-    for _ in range(args.repeats):      # interleaved, so all sides see the same machine load
-        runs["raw"].append(measure_raw(free_endpoint(), args.rounds))
-        runs["raw+msgpack"].append(measure_raw(free_endpoint(), args.rounds, codec=True))
-        runs["ours"].append(measure_ours(free_endpoint(), args.rounds))
-    print(f"medians of {args.repeats} interleaved runs; µs")
-    for what, index in (("1 kB pub/sub RTT", 0), ("RPC round trip  ", 1)):
-        (o50, o99) = np.median([percentiles(r[index]) for r in runs["ours"]], axis=0)
-        for base in ("raw", "raw+msgpack"):
-            (r50, r99) = np.median([percentiles(r[index]) for r in runs[base]], axis=0)
-            print(f"{what}  {base:<12} p50 {r50:7.1f} p99 {r99:7.1f} | ours p50 {o50:7.1f} p99 {o99:7.1f}"
-                  f" | ratio p50 {o50 / r50:.2f} p99 {o99 / r99:.2f}")
+    global PONG_CPU
+    cpus = os.sched_getaffinity(0)
+    for placement, pong_cpu in (("both on one core", 0), ("one core each", 1)):
+        if pong_cpu not in cpus:
+            continue
+        PONG_CPU = pong_cpu
+        os.sched_setaffinity(0, {0})
+        runs: dict[str, list[tuple[list[float], list[float]]]] = {"raw": [], "raw+msgpack": [], "ours": []}
+        for _ in range(args.repeats):      # interleaved, so all sides see the same machine load
+            runs["raw"].append(measure_raw(free_endpoint(), args.rounds))
+            runs["raw+msgpack"].append(measure_raw(free_endpoint(), args.rounds, codec=True))
+            runs["ours"].append(measure_ours(free_endpoint(), args.rounds))
+        os.sched_setaffinity(0, cpus)
+        print(f"{placement}: medians of {args.repeats} interleaved runs; µs")
+        for what, index in (("1 kB pub/sub RTT", 0), ("RPC round trip  ", 1)):
+            (o50, o99) = np.median([percentiles(r[index]) for r in runs["ours"]], axis=0)
+            for base in ("raw", "raw+msgpack"):
+                (r50, r99) = np.median([percentiles(r[index]) for r in runs[base]], axis=0)
+                print(f"  {what}  {base:<12} p50 {r50:7.1f} p99 {r99:7.1f} | ours p50 {o50:7.1f} p99 {o99:7.1f}"
+                      f" | ratio p50 {o50 / r50:.2f} p99 {o99 / r99:.2f}")
     rate, sent, received = image_stream(args.image_seconds)
     print(f"640×480×3 images       {rate:.1f} Hz received over {args.image_seconds:g} s;"
           f" sent {sent}, received {received}, dropped {sent - received}")

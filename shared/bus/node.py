@@ -38,12 +38,12 @@ class Received(Generic[T]):
 
     __slots__ = ("key", "msg", "_attachment")
 
-    def __init__(self, key: str, msg: T, attachment: bytes | None) -> None:
+    def __init__(self, key: str, msg: T, attachment: zenoh.ZBytes | None) -> None:
         self.key, self.msg, self._attachment = key, msg, attachment
 
     @property
     def header(self) -> Header | None:
-        return Header.unpack(self._attachment)
+        return Header.unpack(self._attachment.to_bytes() if self._attachment is not None else None)
 
 
 class BurstLog:
@@ -138,24 +138,23 @@ class Subscriber(Generic[T]):
             self._sub = node.session.declare_subscriber(key, handler)
         self._channel = None if on_message else self._sub.handler
 
-    def _decode(self, sample: zenoh.Sample) -> Received[T] | None:
-        key = str(sample.key_expr)
+    def _message(self, sample: zenoh.Sample) -> T | None:
+        """The sample's message, or None (counted, logged) when it is not a valid `cls`."""
         try:
-            msg = decode(sample.payload.to_bytes(), self.cls, str(sample.encoding), where=key)
+            msg = decode(sample.payload.to_bytes(), self.cls, str(sample.encoding), where=str(sample.key_expr))
         except DecodeError as exc:
             self.errors += 1
             self._warn(f"dropped a bad sample on {exc} [{self.errors} rejected so far]")
             return None
         self.received += 1
         self._last = msg
-        attachment = sample.attachment
-        return Received(key, msg, attachment.to_bytes() if attachment is not None else None)
+        return msg
 
     def _on_sample(self, sample: zenoh.Sample) -> None:
-        item = self._decode(sample)
-        if item is not None:
+        msg = self._message(sample)
+        if msg is not None:
             try:
-                self._on_message(item.msg)   # type: ignore[misc]
+                self._on_message(msg)   # type: ignore[misc]
             except Exception:  # a bad callback must not kill the stream
                 logging.getLogger(__name__).exception("callback on %s failed", self.key)
 
@@ -177,8 +176,8 @@ class Subscriber(Generic[T]):
             except zenoh.ZError:              # the session closed
                 return None
             if sample is not None:
-                if (item := self._decode(sample)) is not None:
-                    return item
+                if (msg := self._message(sample)) is not None:
+                    return Received(str(sample.key_expr), msg, sample.attachment)
             elif deadline is not None:
                 if time.monotonic() >= deadline:
                     return None
