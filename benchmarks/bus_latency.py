@@ -5,6 +5,8 @@
   with the same message packed and unpacked by msgpack on both sides (what a plain client does);
 - word RPC round trip: raw `Querier.get` vs our RpcClient.call;
 - a 640×480×3 image stream at 30 Hz for 10 s: rate and drops.
+Every contender is measured in three placements (both processes on one core, one core each, where
+the scheduler puts them) and every echo is checked to be the answer to the ping just sent.
 Prints ratios; the issue's targets are ours/raw ≤ 1.25 at 1 kB and ≥ 30 Hz with no drop.
 
     .venv/bin/python benchmarks/bus_latency.py [--rounds 2000] [--image-seconds 10]
@@ -18,6 +20,7 @@ import subprocess
 import sys
 import time
 from pathlib import Path
+from typing import Callable
 
 import msgpack
 import numpy as np
@@ -79,27 +82,50 @@ def percentiles(samples: list[float]) -> tuple[float, float]:
     return float(np.percentile(a, 50)), float(np.percentile(a, 99))
 
 
-def timed(round_trip, rounds: int, warmup: int) -> list[float]:
-    """Seconds per call of `round_trip`, after `warmup` calls that are not counted."""
-    for _ in range(warmup):
-        round_trip()
+def timed(round_trip: Callable[[int], None], rounds: int, warmup: int) -> list[float]:
+    """Seconds per call of `round_trip(i)`, after `warmup` calls that are not counted."""
+    for i in range(warmup):
+        round_trip(i)
     out = []
-    for _ in range(rounds):
+    for i in range(warmup, warmup + rounds):
         t0 = time.perf_counter()
-        round_trip()
+        round_trip(i)
         out.append(time.perf_counter() - t0)
     return out
 
 
-PONG_CPU = 0
-"""The core the far side runs on; the measuring side is pinned to core 0. Where the two processes
-run decides a round trip more than anything else (about 60 µs on one core, 180 µs across two,
-for raw Zenoh alike), so every contender is measured with the same placement."""
+def check(sent: int, echoed: int) -> None:
+    """Each ping carries its number and must come back as that number: a stale echo left in the
+    queue would pipeline the loop and report half a round trip (earlier raw figures did)."""
+    if echoed != sent:
+        raise RuntimeError(f"ping {sent} got the echo of {echoed}")
+
+
+def settle(send: Callable[[], None], poll: Callable[[], object]) -> None:
+    """One warm-up for every contender: send until an echo comes back, 50 ms apart, then drain.
+
+    Polling right after sending matters: a try that polled before its sleep could leave the echo
+    of an earlier try in the queue after the drain, and the loop then ran one ping ahead.
+    """
+    for _ in range(100):                      # until the pong's publisher sees us
+        send()
+        time.sleep(0.05)
+        if poll() is not None:
+            break
+    else:
+        raise RuntimeError("the pong process never answered")
+    while poll() is not None:
+        pass
+
+
+PONG_CPUS: set[int] | None = None
+"""Where the far side runs (None: wherever the scheduler puts it). Placement decides a round trip
+more than anything else, for raw Zenoh alike, so every contender is measured in each placement."""
 
 
 def spawn(kind: str, endpoint: str) -> subprocess.Popen[str]:
-    return subprocess.Popen(["taskset", "-c", str(PONG_CPU), sys.executable, __file__, "--serve", kind, endpoint],
-                            stdin=subprocess.PIPE, text=True)
+    return subprocess.Popen([sys.executable, __file__, "--serve", kind, endpoint], stdin=subprocess.PIPE, text=True,
+                            preexec_fn=(lambda: os.sched_setaffinity(0, PONG_CPUS)) if PONG_CPUS else None)
 
 
 def measure_raw(endpoint: str, rounds: int, codec: bool = False) -> tuple[list[float], list[float]]:
@@ -113,25 +139,22 @@ def measure_raw(endpoint: str, rounds: int, codec: bool = False) -> tuple[list[f
             querier = s.declare_querier("bench/rpc", timeout=5)
             while not (pub.matching_status.matching and querier.matching_status.matching):
                 time.sleep(0.01)
-            body = {"kind": "ping", "source": "ping", "text": "x" * 990, "data": {}, "stamp": 0.0}
-            payload = msgpack.packb(body) if codec else bytes(1024)
-            for _ in range(50):                       # until the pong's publisher sees us
-                pub.put(payload)
-                if sub.try_recv() is not None:
-                    break
-                time.sleep(0.05)
-            while sub.try_recv() is not None:
-                pass
+            body = {"kind": "ping", "source": "ping", "text": "x" * 990, "data": {}, "stamp": -1.0}
+            settle(lambda: pub.put(msgpack.packb(body) if codec else bytes(1024)), sub.try_recv)
             if not codec:
-                return (timed(lambda: (pub.put(payload), sub.recv()), rounds, 200),
-                        timed(lambda: list(querier.get(payload=payload)), rounds // 4, 50))
-            seq = iter(range(10**9))
+                def ping_bytes(i: int) -> None:
+                    pub.put(i.to_bytes(8, "little") + bytes(1016))
+                    check(i, int.from_bytes(sub.recv().payload.to_bytes()[:8], "little"))
 
-            def ping() -> None:
-                pub.put(msgpack.packb(body), attachment=msgpack.packb([1, next(seq), time.time_ns(), "ping"]))
-                msgpack.unpackb(sub.recv().payload.to_bytes())
+                return (timed(ping_bytes, rounds, 200),
+                        timed(lambda i: list(querier.get(payload=bytes(1024))), rounds // 4, 50))
 
-            def call() -> None:
+            def ping(i: int) -> None:
+                body["stamp"] = float(i)
+                pub.put(msgpack.packb(body), attachment=msgpack.packb([1, i, time.time_ns(), "ping"]))
+                check(i, int(msgpack.unpackb(sub.recv().payload.to_bytes())["stamp"]))
+
+            def call(i: int) -> None:
                 reply = next(iter(querier.get(payload=msgpack.packb({"words": ["echo", "x" * 1000]}))))
                 msgpack.unpackb(reply.ok.payload.to_bytes())
 
@@ -148,17 +171,16 @@ def measure_ours(endpoint: str, rounds: int) -> tuple[list[float], list[float]]:
             sub = node.subscriber("bench/pong", m.Event, depth=64, latched=False)
             pub = node.publisher("bench/ping", m.Event, latched=False)
             client = node.client("bench/rpc", timeout=5)
-            msg = m.Event(kind="ping", source="ping", text="x" * 990)    # ≈ 1 kB on the wire
+            text = "x" * 990                                              # ≈ 1 kB on the wire
             assert pub.wait_matching(10)
-            for _ in range(50):
-                pub.put(msg)
-                if sub.recv(timeout=0.05) is not None:
-                    break
-            while sub.recv(timeout=0.01) is not None:
-                pass
-            text = "x" * 1000
-            return (timed(lambda: (pub.put(msg), sub.recv()), rounds, 200),
-                    timed(lambda: client.call("echo", text), rounds // 4, 50))
+            settle(lambda: pub.put(m.Event(kind="ping", source="ping", text=text, stamp=-1.0)),
+                   lambda: sub.recv(timeout=0))
+
+            def ping(i: int) -> None:
+                pub.put(m.Event(kind="ping", source="ping", text=text, stamp=float(i)))
+                check(i, int(sub.recv().stamp))
+
+            return (timed(ping, rounds, 200), timed(lambda i: client.call("echo", text), rounds // 4, 50))
     finally:
         proc.stdin.close()
         proc.wait(timeout=10)
@@ -207,13 +229,15 @@ def main() -> None:
     if args.serve:
         {"raw": pong_raw, "msgpack": pong_msgpack, "ours": pong_ours, "images": count_images}[args.serve[0]](args.serve[1])
         return
-    global PONG_CPU
+    global PONG_CPUS
     cpus = os.sched_getaffinity(0)
-    for placement, pong_cpu in (("both on one core", 0), ("one core each", 1)):
-        if pong_cpu not in cpus:
+    first, last = min(cpus), max(cpus)
+    placements = [("both on one core", {first}, {first}), ("one core each", {first}, {last}),
+                  ("unpinned", cpus, None)]
+    for placement, ping_cpus, PONG_CPUS in placements:
+        if placement == "one core each" and first == last:
             continue
-        PONG_CPU = pong_cpu
-        os.sched_setaffinity(0, {0})
+        os.sched_setaffinity(0, ping_cpus)   # before any session opens: Zenoh's threads inherit it
         runs: dict[str, list[tuple[list[float], list[float]]]] = {"raw": [], "raw+msgpack": [], "ours": []}
         for _ in range(args.repeats):      # interleaved, so all sides see the same machine load
             runs["raw"].append(measure_raw(free_endpoint(), args.rounds))
