@@ -84,26 +84,32 @@ class Workers:
         self.router = Node("bench-router", BusSettings(mode="router", listen=(self.endpoint,), connect=(),
                                                        namespace=self.namespace), presence=False)
         self.node = Node("bench", BusSettings(connect=(self.endpoint,), namespace=self.namespace))
-        self.procs: list[subprocess.Popen[bytes]] = []
+        self.procs: dict[str, subprocess.Popen[bytes]] = {}
 
     def start(self, name: str, scene: str) -> None:
         env = {**os.environ, **self.node.settings.to_env(), "PYTHONPATH": str(ROOT)}
-        self.procs.append(subprocess.Popen([sys.executable, "-m", "modules.dart_sim", "--name", name, "--scene", scene,
-                                            "--worker"], env=env, cwd=ROOT, stdout=subprocess.DEVNULL,
-                                           stderr=subprocess.DEVNULL))
+        self.procs[name] = subprocess.Popen([sys.executable, "-m", "modules.dart_sim", "--name", name, "--scene", scene,
+                                             "--worker"], env=env, cwd=ROOT, stdout=subprocess.DEVNULL,
+                                            stderr=subprocess.DEVNULL)
         presence = self.node.watch_presence()
         if not presence.wait(lambda alive: name in alive, 30):
             raise RuntimeError(f"worker {name} did not come up")
 
+    def stop(self, name: str) -> None:
+        proc = self.procs.pop(name)
+        proc.terminate()
+        try:
+            proc.wait(timeout=5)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+        gone = self.node.watch_presence()
+        if not gone.wait(lambda alive: name not in alive, 10):
+            raise RuntimeError(f"worker {name} is still announced after it ended")
+
     def stop_all(self) -> None:
-        for p in self.procs:
-            p.terminate()
-            try:
-                p.wait(timeout=5)
-            except subprocess.TimeoutExpired:
-                p.kill()
-                p.wait()
-        self.procs.clear()
+        for name in list(self.procs):
+            self.stop(name)
 
     def close(self) -> None:
         self.stop_all()
@@ -145,25 +151,30 @@ def measure(task: Task, node: Node, label: str, seeds: int) -> dict[str, Any]:
             "ert": sum(evals) / ok if ok else float("inf"), "wall": sum(seconds) / ok if ok else float("inf")}
 
 
-def throughput(node: Node, workers: Workers, batch: int, scene: str) -> tuple[float, float]:
-    """Rollouts/s of PAINT-like trajectories (16 points) with 1 worker, then with 2."""
+def throughput(node: Node, workers: Workers, batch: int, scene: str, repeats: int = 3) -> tuple[float, float]:
+    """Rollouts/s of PAINT-like trajectories (16 points) with 1 worker and with 2, measured in
+    alternation (`repeats` times each, medians) so that both see the same machine."""
     arm = load_robot("teo").part("rightArm")
     rng = np.random.default_rng(0)
     features = FeatureMap(("painted", "painted_Y", "painted_Z"), load_scene(scene).wall)
-    rates = []
-    for n in (1, 2):
-        workers.stop_all()
-        for k in range(n):
-            workers.start(f"w{k}", scene)
-        evaluate = SimRollouts(node, "rightArm", JOINTS, np.zeros(arm.dof), features)   # sees the n workers
-        Q = rng.uniform(arm.lower[JOINTS], arm.upper[JOINTS], (batch, 16, len(JOINTS)))
-        evaluate(Q)                                        # warm-up: discovery, first queries
-        t0, reps = time.perf_counter(), 5
-        for _ in range(reps):
-            evaluate(Q)
-        rates.append(reps * batch / (time.perf_counter() - t0))
-        assert len(evaluate.workers) >= n
-    return rates[0], rates[1]
+    Q = rng.uniform(arm.lower[JOINTS], arm.upper[JOINTS], (batch, 16, len(JOINTS)))
+    rates: dict[int, list[float]] = {1: [], 2: []}
+    workers.stop_all()
+    workers.start("w0", scene)
+    for _ in range(repeats):
+        for n in (1, 2):
+            if n == 2:
+                workers.start("w1", scene)
+            evaluate = SimRollouts(node, "rightArm", JOINTS, np.zeros(arm.dof), features)   # sees the n workers
+            evaluate(Q)                                        # warm-up: discovery, first queries
+            t0, reps = time.perf_counter(), 5
+            for _ in range(reps):
+                evaluate(Q)
+            rates[n].append(reps * batch / (time.perf_counter() - t0))
+            assert len(evaluate.workers) == n, evaluate.workers
+            if n == 2:
+                workers.stop("w1")
+    return float(np.median(rates[1])), float(np.median(rates[2]))
 
 
 def ratio_text(ga: float, cma: float) -> str:

@@ -78,16 +78,24 @@ class FeatureMap:
         columns = {"X": reply.xyz[..., 0], "Y": reply.xyz[..., 1], "Z": reply.xyz[..., 2],
                    "painted": reply.painted}
         if self.wall is not None and {"painted_Y", "painted_Z"} & set(self.keys):
-            counts = np.rint(reply.painted / 100.0 * self.squares).astype(int)
-            centroid = np.empty((*counts.shape, 2))
-            for b, order in enumerate(reply.order):
-                # running means of the painted centres: row k is the centroid of the first k squares
-                running = np.vstack([self.painted_centroid([]),
-                                     1000.0 * np.cumsum(self.wall.centres[order, 1:], axis=0)
-                                     / np.arange(1, len(order) + 1)[:, None]])
-                centroid[b] = running[np.minimum(counts[b], len(order))]
+            centroid = self._running_centroids(reply)
             columns["painted_Y"], columns["painted_Z"] = centroid[..., 0], centroid[..., 1]
         return np.stack([columns[k] for k in self.keys], axis=-1).astype(float)
+
+    def _running_centroids(self, reply: RolloutReply) -> np.ndarray:
+        """`[B, T, 2]`: the centroid of the squares painted by each instant, for the whole batch at
+        once (this runs in the planner on every batch while the workers wait)."""
+        n = self.squares
+        counts = np.rint(reply.painted / 100.0 * n).astype(int)                  # [B, T]
+        lengths = np.array([len(o) for o in reply.order], dtype=int)               # [B]
+        order = np.zeros((len(reply.order), n), dtype=int)
+        order[np.arange(n) < lengths[:, None]] = [s for o in reply.order for s in o]
+        # running[b, k]: the centroid of trajectory b's first k squares (the wall's centre for k = 0)
+        sums = np.cumsum(1000.0 * self.wall.centres[order, 1:], axis=1)            # [B, n, 2]
+        running = np.concatenate([np.broadcast_to(self.painted_centroid([]), (len(order), 1, 2)),
+                                  sums / np.arange(1, n + 1)[None, :, None]], axis=1)
+        k = np.minimum(counts, lengths[:, None])
+        return np.take_along_axis(running, k[..., None], axis=1)
 
     def order_of(self, generalized: np.ndarray) -> list[int] | None:
         """The squares a generalized PAINT trajectory adds, in order, when it carries % and centroid.
