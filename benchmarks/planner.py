@@ -151,7 +151,7 @@ def measure(task: Task, node: Node, label: str, seeds: int) -> dict[str, Any]:
             "ert": sum(evals) / ok if ok else float("inf"), "wall": sum(seconds) / ok if ok else float("inf")}
 
 
-def throughput(node: Node, workers: Workers, batch: int, scene: str, repeats: int = 3) -> tuple[float, float]:
+def throughput(node: Node, workers: Workers, batch: int, scene: str, repeats: int = 7) -> tuple[float, float]:
     """Rollouts/s of PAINT-like trajectories (16 points) with 1 worker and with 2, measured in
     alternation (`repeats` times each, medians) so that both see the same machine."""
     arm = load_robot("teo").part("rightArm")
@@ -166,12 +166,14 @@ def throughput(node: Node, workers: Workers, batch: int, scene: str, repeats: in
             if n == 2:
                 workers.start("w1", scene)
             evaluate = SimRollouts(node, "rightArm", JOINTS, np.zeros(arm.dof), features)   # sees the n workers
-            evaluate(Q)                                        # warm-up: discovery, first queries
-            t0, reps = time.perf_counter(), 5
-            for _ in range(reps):
+            for _ in range(2):                                 # warm-up: discovery, first queries
                 evaluate(Q)
-            rates[n].append(reps * batch / (time.perf_counter() - t0))
             assert len(evaluate.workers) == n, evaluate.workers
+            done, t0 = 0, time.perf_counter()
+            while (elapsed := time.perf_counter() - t0) < 0.5:
+                evaluate(Q)
+                done += batch
+            rates[n].append(done / elapsed)
             if n == 2:
                 workers.stop("w1")
     return float(np.median(rates[1])), float(np.median(rates[2]))
@@ -186,7 +188,7 @@ def ratio_text(ga: float, cma: float) -> str:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--seeds", type=int, default=5)
-    parser.add_argument("--batch", type=int, nargs="+", default=[64, 256],
+    parser.add_argument("--batch", type=int, nargs="+", default=[64, 256, 1024],
                         help="trajectories per rollout batch (throughput)")
     parser.add_argument("--throughput-only", action="store_true", help="skip the GA vs CMA-ES table")
     args = parser.parse_args()

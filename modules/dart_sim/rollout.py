@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import threading
 import time
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import dartpy as dart
@@ -218,33 +217,28 @@ class RolloutPool:
         return self._workers
 
     def run(self, request: RolloutRequest) -> RolloutReply:
-        """The batch's replies joined in order. A chunk whose worker does not answer is retried
-        once on the next worker; a refused request (out of limits, wrong shape) raises RpcError
-        with the worker's message, as does having no worker."""
+        """The batch's replies joined in order. The chunks go out to every worker at once; a chunk
+        whose worker does not answer is retried once on the next worker; a refused request (out of
+        limits, wrong shape) raises RpcError with the worker's message, as does having no worker."""
         workers = self.workers()
         if not workers:
             raise RpcError(f"no live rollout workers under {self.prefix}/rollout/*")
         chunks = [c for c in np.array_split(np.arange(len(request.points)), len(workers)) if c.size]
-
-        def one(i: int) -> RolloutReply:
-            part = msgspec.structs.replace(request, points=np.ascontiguousarray(request.points[chunks[i]]))
-            for key in (workers[i], workers[(i + 1) % len(workers)]):
-                try:
-                    reply = self.node.request(key, part, RolloutReply, timeout=self.timeout)
-                    reply.workers = [key]
-                    return reply
-                except RpcError as exc:
-                    error = exc
-                    if not str(exc).startswith("no module answers"):   # a refused request fails anywhere
-                        break
-                    self._looked_up = -float("inf")                    # look the workers up again
-            raise error
-
-        if len(chunks) == 1:
-            replies = [one(0)]
-        else:
-            with ThreadPoolExecutor(len(chunks)) as pool:
-                replies = list(pool.map(one, range(len(chunks))))
+        parts = [msgspec.structs.replace(request, points=np.ascontiguousarray(request.points[c])) for c in chunks]
+        results = self.node.requests(list(zip(workers, parts)), RolloutReply, self.timeout)
+        replies: list[RolloutReply] = []
+        for i, result in enumerate(results):
+            if isinstance(result, RpcError) and str(result).startswith("no module answers"):
+                self._looked_up = -float("inf")                      # look the workers up again
+                retry = workers[(i + 1) % len(workers)]
+                result = self.node.requests([(retry, parts[i])], RolloutReply, self.timeout)[0]
+                if not isinstance(result, RpcError):
+                    result.workers = [retry]
+            elif not isinstance(result, RpcError):
+                result.workers = [workers[i]]
+            if isinstance(result, RpcError):                         # a refused request fails anywhere
+                raise result
+            replies.append(result)
         return RolloutReply(xyz=np.concatenate([r.xyz for r in replies]),
                             painted=np.concatenate([r.painted for r in replies]),
                             order=[o for r in replies for o in r.order], feature=replies[0].feature,

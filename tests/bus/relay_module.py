@@ -1,8 +1,11 @@
 """A real module for bus tests: relays every shared message type from `<prefix>/relay/in/<Type>`
-to `<prefix>/relay/out/<Type>`, and reports how many bad samples it rejected."""
+to `<prefix>/relay/out/<Type>`, reports how many bad samples it rejected, and answers typed
+requests on `<prefix>/<name>/echo` (an Event back after `stamp` seconds; kind "fail" is refused)."""
 from __future__ import annotations
 
-from shared.bus import messages as m
+import time
+
+from shared.bus import RpcError, messages as m
 from shared.module import Module
 
 TYPES = (m.JointState, m.JointCommand, m.Features, m.Image, m.Event)
@@ -21,6 +24,14 @@ class Relay(Module):
         self.vocabulary.add("get errors", lambda: {s.cls.__name__: s.errors for s in self.subs},
                             help="rejected samples per input")
         self.vocabulary.add("get received", lambda: {s.cls.__name__: s.received for s in self.subs})
+        self.node.serve_typed(self.key(args.name, "echo"), m.Event, self.echo)
+
+    @staticmethod
+    def echo(event: m.Event) -> m.Event:
+        if event.kind == "fail":
+            raise RpcError(f"refused: {event.text}")
+        time.sleep(event.stamp)
+        return event
 
 
 if __name__ == "__main__":

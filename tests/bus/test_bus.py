@@ -94,6 +94,24 @@ def test_rpc_words_errors_and_no_answer(relay: Bus) -> None:
         relay.node().client("nobody/rpc", timeout=0.3).call("help")
 
 
+def test_typed_requests_scatter_to_several_servers_at_once(bus: Bus) -> None:
+    for name in ("relayA", "relayB"):
+        bus.spawn("tests/bus/relay_module.py", "--prefix", "t", "--name", name, name=name)
+    node = bus.node()
+    slow = m.Event(kind="sleep", source="test", stamp=0.5)
+    node.requests([("t/relayA/echo", slow), ("t/relayB/echo", slow)], m.Event, timeout=5)   # discovery
+    t0 = time.monotonic()
+    results = node.requests([("t/relayA/echo", slow), ("t/relayB/echo", slow)], m.Event, timeout=5)
+    assert time.monotonic() - t0 < 0.85          # both servers slept at once: one after the other is 1 s
+    assert results == [slow, slow]
+    refused, missing = node.requests([("t/relayA/echo", m.Event(kind="fail", source="test", text="no")),
+                                      ("t/nobody/echo", slow)], m.Event, timeout=0.3)
+    assert isinstance(refused, RpcError) and "refused: no" in str(refused)
+    assert isinstance(missing, RpcError) and "no module answers on t/nobody/echo" in str(missing)
+    with pytest.raises(RpcError, match="refused: no"):
+        node.request("t/relayB/echo", m.Event(kind="fail", source="test", text="no"), m.Event, timeout=5)
+
+
 def test_vocabulary_and_words_in_process(bus: Bus) -> None:
     server, client_node = bus.node(), bus.node()
     voc = Vocabulary()
