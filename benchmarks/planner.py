@@ -16,6 +16,10 @@ planner's scripted ones, learned with DMF and generalization as the apps do.
 Optimizers: the thesis GA (population 30, tournament 3, p_mut 0.7, stop after 10 generations
 without improvement) and CMA-ES (pycma, IPOP restarts), the same ε and evaluation budget per
 evolution. ERT = all evaluations spent / successful runs (COCO's expected running time).
+
+Throughput: batches of PAINT trajectories through `SimRollouts` (features included), 1 and 2
+workers alternating 7 times, 0.5 s each, medians. A request costs about 1 ms whatever its size,
+so small batches gain less from a second worker than large ones.
 Targets: ERT(GA) / ERT(CMA-ES) ≥ 5; 2 workers ≥ 1.6× the rollout throughput of 1.
 
     python benchmarks/planner.py [--seeds 5] [--batch 64 256]
