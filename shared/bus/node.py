@@ -112,9 +112,10 @@ class Subscriber(Generic[T]):
 
     The ring buffer is Zenoh's own (RingChannel: a slow reader loses the oldest samples, never
     blocks the network thread) and samples are decoded in the reader's thread, so receiving costs
-    no Python thread hop. A callback runs on the subscriber's Zenoh thread, in order; it may
-    publish (as zenoh's z_pong does) but must not block. Samples that do not decode as `cls` are
-    counted in `errors`, logged once per burst and dropped.
+    no Python thread hop. A callback runs on the Python thread zenoh-python keeps for this
+    subscriber (the network thread hands samples over and never waits for Python), in order; it
+    may publish (as zenoh's z_pong does) but must not block. Samples that do not decode as `cls`
+    are counted in `errors`, logged once per burst and dropped.
 
     Because decoding happens when a sample is read, `received` and `errors` count what has been
     read (or handed to the callback), not what is waiting in the ring buffer.
