@@ -13,7 +13,7 @@ import socket
 import threading
 import time
 from itertools import count
-from typing import Any, Callable, Generic, Iterator, Sequence, TypeVar
+from typing import Any, Callable, Generic, Iterator, TypeVar
 
 import msgspec
 import zenoh
@@ -309,39 +309,21 @@ class Node:
         return RpcClient(self, validate_key(key), timeout)
 
     def request(self, key: str, msg: msgspec.Struct, reply_cls: type[R], timeout: float = 10.0) -> R:
-        """One typed request to whoever serves `key`; raises RpcError on an error or no answer."""
-        result = self.requests([(key, msg)], reply_cls, timeout)[0]
-        if isinstance(result, RpcError):
-            raise result
-        return result
-
-    def requests(self, calls: Sequence[tuple[str, msgspec.Struct]], reply_cls: type[R],
-                 timeout: float = 10.0) -> list[R | RpcError]:
-        """Typed requests to several servers at once (scatter), then every reply (gather): the
-        servers work in parallel and the caller needs no thread per request. Each result is the
-        reply or the RpcError that request met (an error reply, no answer, a malformed reply)."""
-        pending: list[Any] = []
-        for key, msg in calls:
-            querier = self._queriers.get((key, timeout))
-            if querier is None:
-                querier = self._queriers[(key, timeout)] = self.session.declare_querier(key, timeout=timeout)
-            if not _wait_matching(querier, timeout):
-                pending.append(RpcError(f"no module answers on {key} within {timeout:g} s"))
-            else:
-                pending.append(querier.get(payload=encode(msg), encoding=encoding_of(type(msg))))
-        return [p if isinstance(p, RpcError) else self._first_reply(key, p, reply_cls, timeout)
-                for (key, _), p in zip(calls, pending)]
-
-    @staticmethod
-    def _first_reply(key: str, replies: Any, reply_cls: type[R], timeout: float) -> R | RpcError:
-        for reply in replies:
+        """One typed request to whoever serves `key`; raises RpcError on an error or no answer.
+        It blocks in Zenoh with the GIL released, so threads can keep several servers busy."""
+        querier = self._queriers.get((key, timeout))
+        if querier is None:
+            querier = self._queriers[(key, timeout)] = self.session.declare_querier(key, timeout=timeout)
+        if not _wait_matching(querier, timeout):
+            raise RpcError(f"no module answers on {key} within {timeout:g} s")
+        for reply in querier.get(payload=encode(msg), encoding=encoding_of(type(msg))):
             if reply.ok is None:
-                return RpcError(f"{key}: {reply.err.payload.to_string()}")
+                raise RpcError(f"{key}: {reply.err.payload.to_string()}")
             try:
                 return decode(reply.ok.payload.to_bytes(), reply_cls, str(reply.ok.encoding), where=key)
             except DecodeError as exc:
-                return RpcError(f"{key}: malformed reply: {exc}")
-        return RpcError(f"no module answers on {key} within {timeout:g} s")
+                raise RpcError(f"{key}: malformed reply: {exc}") from None
+        raise RpcError(f"no module answers on {key} within {timeout:g} s")
 
     def _serve_raw(self, key: str, handle: Callable[[zenoh.Query], None]) -> None:
         queryable = self.session.declare_queryable(key, zenoh.handlers.FifoChannel(256))

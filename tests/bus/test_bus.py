@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import time
+from concurrent.futures import ThreadPoolExecutor
 
 import msgspec
 import numpy as np
@@ -94,22 +95,23 @@ def test_rpc_words_errors_and_no_answer(relay: Bus) -> None:
         relay.node().client("nobody/rpc", timeout=0.3).call("help")
 
 
-def test_typed_requests_scatter_to_several_servers_at_once(bus: Bus) -> None:
+def test_typed_requests_from_threads_keep_several_servers_busy(bus: Bus) -> None:
     for name in ("relayA", "relayB"):
         bus.spawn("tests/bus/relay_module.py", "--prefix", "t", "--name", name, name=name)
     node = bus.node()
     slow = m.Event(kind="sleep", source="test", stamp=0.5)
-    node.requests([("t/relayA/echo", slow), ("t/relayB/echo", slow)], m.Event, timeout=5)   # discovery
+    keys = ["t/relayA/echo", "t/relayB/echo"]
+    for key in keys:                                    # discovery
+        assert node.request(key, m.Event(kind="sleep", source="test"), m.Event, timeout=5).kind == "sleep"
     t0 = time.monotonic()
-    results = node.requests([("t/relayA/echo", slow), ("t/relayB/echo", slow)], m.Event, timeout=5)
+    with ThreadPoolExecutor(2) as pool:
+        results = list(pool.map(lambda key: node.request(key, slow, m.Event, timeout=5), keys))
     assert time.monotonic() - t0 < 0.85          # both servers slept at once: one after the other is 1 s
     assert results == [slow, slow]
-    refused, missing = node.requests([("t/relayA/echo", m.Event(kind="fail", source="test", text="no")),
-                                      ("t/nobody/echo", slow)], m.Event, timeout=0.3)
-    assert isinstance(refused, RpcError) and "refused: no" in str(refused)
-    assert isinstance(missing, RpcError) and "no module answers on t/nobody/echo" in str(missing)
     with pytest.raises(RpcError, match="refused: no"):
         node.request("t/relayB/echo", m.Event(kind="fail", source="test", text="no"), m.Event, timeout=5)
+    with pytest.raises(RpcError, match="no module answers on t/nobody/echo"):
+        node.request("t/nobody/echo", slow, m.Event, timeout=0.3)
 
 
 def test_vocabulary_and_words_in_process(bus: Bus) -> None:

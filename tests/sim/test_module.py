@@ -98,10 +98,14 @@ def test_simulator_process_end_to_end(bus: Bus) -> None:
     pts = np.random.default_rng(0).uniform(-20, 20, (8, 5, 3))
     req = RolloutRequest(part="rightArm", joints=[0, 1, 3], points=pts, substeps=4)
     direct = node.request("teoSim/rollout", req, RolloutReply, timeout=10)
+    assert direct.workers == ["sim_a"]
+    each = {key: node.request(key, req, RolloutReply, timeout=10)
+            for key in ("teoSim/rollout/sim_a", "teoSim/rollout/sim_b")}
     spread = spread_rollouts(node, req)
     assert sorted(spread.workers) == ["teoSim/rollout/sim_a", "teoSim/rollout/sim_b"]
     assert spread.xyz.shape == (8, 5, 3)
-    np.testing.assert_allclose(spread.xyz[:4], direct.xyz[:4], atol=1e-6)   # sim_a: same live pose
+    for chunk, worker in zip(np.array_split(np.arange(8), 2), spread.workers):   # each half as its worker sees it
+        np.testing.assert_allclose(spread.xyz[chunk], each[worker].xyz[chunk], atol=1e-6)
     with pytest.raises(RpcError, match="outside"):
         node.request("teoSim/rollout", RolloutRequest(part="rightArm", joints=[0], points=np.full((1, 1, 1), 400.0)),
                      RolloutReply, timeout=10)
