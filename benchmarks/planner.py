@@ -155,9 +155,10 @@ def measure(task: Task, node: Node, label: str, seeds: int) -> dict[str, Any]:
             "ert": sum(evals) / ok if ok else float("inf"), "wall": sum(seconds) / ok if ok else float("inf")}
 
 
-def throughput(node: Node, workers: Workers, batch: int, scene: str, repeats: int = 7) -> tuple[float, float]:
+def throughput(node: Node, workers: Workers, batch: int, scene: str,
+               repeats: int = 7) -> tuple[list[float], list[float]]:
     """Rollouts/s of PAINT-like trajectories (16 points) with 1 worker and with 2, measured in
-    alternation (`repeats` times each, medians) so that both see the same machine."""
+    alternation (`repeats` pairs), so that the two of a pair see the same machine."""
     arm = load_robot("teo").part("rightArm")
     rng = np.random.default_rng(0)
     features = FeatureMap(("painted", "painted_Y", "painted_Z"), load_scene(scene).wall)
@@ -180,7 +181,7 @@ def throughput(node: Node, workers: Workers, batch: int, scene: str, repeats: in
             rates[n].append(done / elapsed)
             if n == 2:
                 workers.stop("w1")
-    return float(np.median(rates[1])), float(np.median(rates[2]))
+    return rates[1], rates[2]
 
 
 def ratio_text(ga: float, cma: float) -> str:
@@ -233,9 +234,11 @@ def main() -> None:
         print()
         for batch in args.batch:
             one, two = throughput(workers.node, workers, batch, PAINT_SCENE)
+            pairs = np.array(two) / np.array(one)
             print(f"rollout throughput, PAINT trajectories of 16 points, batches of {batch}: "
-                  f"1 worker {one:.0f}/s, 2 workers {two:.0f}/s, ratio {two / one:.2f}x (target >= 1.6x) "
-                  f"on {os.cpu_count()} cores")
+                  f"1 worker {np.median(one):.0f}/s, 2 workers {np.median(two):.0f}/s (medians); "
+                  f"ratio of each pair: median {np.median(pairs):.2f}x [{pairs.min():.2f}-{pairs.max():.2f}] "
+                  f"(target >= 1.6x) on {os.cpu_count()} cores")
         for task, (ert, wall), value in ratios:
             print(f"{task.name} / {task.strategy}: ERT(GA) / ERT(CMA-ES) = {ert} (wall time {wall}); "
                   f"target >= 5x: {'met' if value >= 5 else 'NOT met'}")
