@@ -9,7 +9,7 @@ Every contender is measured in three placements (both processes on one core, one
 the scheduler puts them) and every echo is checked to be the answer to the ping just sent.
 Prints ratios; the issue's targets are ours/raw ≤ 1.25 at 1 kB and ≥ 30 Hz with no drop.
 
-    .venv/bin/python benchmarks/bus_latency.py [--rounds 2000] [--image-seconds 10]
+    .venv/bin/python benchmarks/bus_latency.py [--rounds 1000] [--repeats 8] [--image-seconds 10]
 """
 from __future__ import annotations
 
@@ -221,8 +221,8 @@ def count_images(endpoint: str) -> None:
 
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--rounds", type=int, default=2000)
-    p.add_argument("--repeats", type=int, default=4)
+    p.add_argument("--rounds", type=int, default=1000)
+    p.add_argument("--repeats", type=int, default=8, help="connections per contender and placement")
     p.add_argument("--image-seconds", type=float, default=10.0)
     p.add_argument("--serve", nargs=2, metavar=("KIND", "ENDPOINT"), help=argparse.SUPPRESS)
     args = p.parse_args()
