@@ -19,7 +19,8 @@ evolution. ERT = all evaluations spent / successful runs (COCO's expected runnin
 
 Throughput: batches of PAINT trajectories through `SimRollouts` (features included), 1 and 2
 workers alternating 7 times, 0.5 s each, medians. A request costs about 1 ms whatever its size,
-so small batches gain less from a second worker than large ones.
+so small batches gain less from a second worker than large ones. Balance: 2 workers pinned to
+cores 0 and 1 with a busy process on core 1, the pool's balanced dispatch against an even split.
 Targets: ERT(GA) / ERT(CMA-ES) ≥ 5; 2 workers ≥ 1.6× the rollout throughput of 1.
 
     python benchmarks/planner.py [--seeds 5] [--batch 64 256]
@@ -45,6 +46,7 @@ sys.path.insert(0, str(ROOT))
 from modules.cgda_planner import demonstrations                      # noqa: E402
 from modules.cgda_planner.features import FeatureMap                  # noqa: E402
 from modules.cgda_planner.rollouts import SimRollouts                 # noqa: E402
+from modules.dart_sim.rollout import RolloutPool, RolloutRequest     # noqa: E402
 from modules.dart_sim.scene import load_scene                         # noqa: E402
 from shared.bus import BusSettings, Node                              # noqa: E402
 from shared.cgda.data import read_demonstrations                      # noqa: E402
@@ -184,6 +186,37 @@ def throughput(node: Node, workers: Workers, batch: int, scene: str,
     return rates[1], rates[2]
 
 
+def balance(node: Node, workers: Workers, batch: int, scene: str, repeats: int = 5) -> tuple[list[float], list[float]]:
+    """Rollouts/s with 2 workers on cores 0 and 1 while a busy process shares core 1: the pool's
+    balanced dispatch against an even split (one chunk per worker), alternating `repeats` pairs."""
+    arm = load_robot("teo").part("rightArm")
+    points = np.random.default_rng(1).uniform(arm.lower[JOINTS], arm.upper[JOINTS], (batch, 16, len(JOINTS)))
+    request = RolloutRequest(part="rightArm", joints=JOINTS, points=points, start=np.zeros(arm.dof))
+    workers.stop_all()
+    for k in range(2):
+        workers.start(f"w{k}", scene)
+        subprocess.run(["taskset", "-a", "-p", "-c", str(k), str(workers.procs[f"w{k}"].pid)],
+                       check=True, stdout=subprocess.DEVNULL)
+    balanced, even = RolloutPool(node), RolloutPool(node)
+    even.CHUNKS_PER_WORKER, even.MIN_CHUNK = 1, 1
+    hog = subprocess.Popen(["taskset", "-c", "1", sys.executable, "-c", "while True: pass"])
+    rates: dict[int, list[float]] = {0: [], 1: []}
+    try:
+        for pool in (balanced, even):                      # warm-up
+            pool.run(request)
+        for _ in range(repeats):
+            for i, pool in enumerate((balanced, even)):
+                done, t0 = 0, time.perf_counter()
+                while (elapsed := time.perf_counter() - t0) < 0.5:
+                    pool.run(request)
+                    done += batch
+                rates[i].append(done / elapsed)
+    finally:
+        hog.kill()
+        hog.wait()
+    return rates[0], rates[1]
+
+
 def ratio_text(ga: float, cma: float) -> str:
     if np.isinf(ga) and np.isinf(cma):
         return "n/a"
@@ -239,6 +272,13 @@ def main() -> None:
                   f"1 worker {np.median(one):.0f}/s, 2 workers {np.median(two):.0f}/s (medians); "
                   f"ratio of each pair: median {np.median(pairs):.2f}x [{pairs.min():.2f}-{pairs.max():.2f}] "
                   f"(target >= 1.6x) on {os.cpu_count()} cores")
+        if {0, 1} <= os.sched_getaffinity(0):
+            for batch in args.batch:
+                balanced, even = balance(workers.node, workers, batch, PAINT_SCENE)
+                pairs = np.array(balanced) / np.array(even)
+                print(f"2 workers, one sharing its core with a busy process, batches of {batch}: balanced "
+                      f"{np.median(balanced):.0f}/s, even split {np.median(even):.0f}/s (medians); "
+                      f"balanced / even per pair: median {np.median(pairs):.2f}x [{pairs.min():.2f}-{pairs.max():.2f}]")
         for task, (ert, wall), value in ratios:
             print(f"{task.name} / {task.strategy}: ERT(GA) / ERT(CMA-ES) = {ert} (wall time {wall}); "
                   f"target >= 5x: {'met' if value >= 5 else 'NOT met'}")
