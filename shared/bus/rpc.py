@@ -17,10 +17,25 @@ class Command:
     handler: Callable[..., Any]
     help: str
     args: str
-    signature: inspect.Signature     # read once: inspecting a handler on every call cost 8 µs
+    fewest: int        # positional arguments the handler needs …
+    most: float        # … and takes (inf with *args); read once, as binding per call cost 3–8 µs
 
     def usage(self) -> str:
         return " ".join(self.words + ((self.args,) if self.args else ()))
+
+
+def _arity(words: str, handler: Callable[..., Any]) -> tuple[int, float]:
+    """How many words a handler takes after its command; keyword-only needs cannot come from words."""
+    fewest, most = 0, 0.0
+    for p in inspect.signature(handler).parameters.values():
+        if p.kind is p.VAR_POSITIONAL:
+            most = float("inf")
+        elif p.kind in (p.POSITIONAL_ONLY, p.POSITIONAL_OR_KEYWORD):
+            most += 1
+            fewest += p.default is p.empty
+        elif p.kind is p.KEYWORD_ONLY and p.default is p.empty:
+            raise ValueError(f"command {words!r}: handler needs keyword-only {p.name!r}, which words cannot give")
+    return fewest, most
 
 
 class Vocabulary:
@@ -34,7 +49,7 @@ class Vocabulary:
         key = tuple(words.split())
         if not key or key in self._commands:
             raise ValueError(f"command {words!r} is empty or declared twice")
-        self._commands[key] = Command(key, handler, help, args, inspect.signature(handler))
+        self._commands[key] = Command(key, handler, help, args, *_arity(words, handler))
         self._longest = max(self._longest, len(key))
 
     def commands(self) -> list[Command]:
@@ -56,8 +71,6 @@ class Vocabulary:
 
     @staticmethod
     def _call(cmd: Command, args: list[Any]) -> Any:
-        try:
-            cmd.signature.bind(*args)
-        except TypeError:
-            raise RpcError(f"usage: {cmd.usage()}") from None
+        if not cmd.fewest <= len(args) <= cmd.most:
+            raise RpcError(f"usage: {cmd.usage()}")
         return cmd.handler(*args)

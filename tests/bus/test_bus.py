@@ -127,8 +127,24 @@ def test_vocabulary_and_words_in_process(bus: Bus) -> None:
     failed = client.ask("boom")
     assert not failed.ok and "ZeroDivisionError" in failed.error
     assert client.call("set", "pos", 1, 2) == [1, 2]   # still serving after a handler bug
+    assert "usage: set pos J V" in client.ask("set", "pos", 1).error
+    assert "usage: set pos J V" in client.ask("set", "pos", 1, 2, 3).error
     assert parse_words('set name "a b" (1 (2 x))') == ["set", "name", "a b", [1, [2, "x"]]]
     assert format_words([1, 2.5, "a b"]) == '(1 2.5 "a b")'
+
+
+def test_vocabulary_checks_the_number_of_words_a_handler_takes() -> None:
+    voc = Vocabulary()
+    voc.add("get", lambda what, part="all": [what, part], args="WHAT [PART]")
+    voc.add("log", lambda *words: len(words))
+    assert voc.dispatch(["get", "encs"]) == ["encs", "all"]
+    assert voc.dispatch(["get", "encs", "arm"]) == ["encs", "arm"]
+    assert voc.dispatch(["log"]) == 0 and voc.dispatch(["log", 1, 2, 3]) == 3
+    for words in (["get"], ["get", "a", "b", "c"]):
+        with pytest.raises(RpcError, match=r"usage: get WHAT \[PART\]"):
+            voc.dispatch(words)
+    with pytest.raises(ValueError, match="keyword-only 'speed'"):
+        voc.add("move", lambda *, speed: speed)
 
 
 def test_presence_appears_and_vanishes(bus: Bus) -> None:
