@@ -123,14 +123,14 @@ def decode(payload: bytes, cls: type[T], encoding: str | None = None, where: str
     if encoding is not None:
         expected = encoding_of(cls)
         if encoding != expected:
-            raise DecodeError(f"{where}: schema {encoding!r} where {expected!r} was expected")
+            raise DecodeError(f"{where}{': ' if where else ''}schema {encoding!r} where {expected!r} was expected")
     decoder = _DECODERS.get(cls)
     if decoder is None:
         decoder = _DECODERS[cls] = msgspec.msgpack.Decoder(cls, dec_hook=_dec_hook)
     try:
         return decoder.decode(payload)
     except (msgspec.DecodeError, msgspec.ValidationError) as exc:
-        raise DecodeError(f"{where}: {schema_of(cls)}: {exc}") from None
+        raise DecodeError(f"{where}{': ' if where else ''}{schema_of(cls)}: {exc}") from None
 
 
 def pack_header(seq: int, source: str) -> bytes:

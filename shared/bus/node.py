@@ -30,6 +30,7 @@ from shared.bus.words import parse_words
 T = TypeVar("T", bound=msgspec.Struct)
 R = TypeVar("R", bound=msgspec.Struct)
 _TEXT_ENCODINGS = ("text/plain", "zenoh/string")
+_REPLY_ENCODING = zenoh.Encoding(encoding_of(RpcReply))
 
 
 class Received(Generic[T]):
@@ -142,10 +143,10 @@ class Subscriber(Generic[T]):
     def _message(self, sample: zenoh.Sample) -> T | None:
         """The sample's message, or None (counted, logged) when it is not a valid `cls`."""
         try:
-            msg = decode(sample.payload.to_bytes(), self.cls, str(sample.encoding), where=str(sample.key_expr))
+            msg = decode(sample.payload.to_bytes(), self.cls, str(sample.encoding))
         except DecodeError as exc:
             self.errors += 1
-            self._warn(f"dropped a bad sample on {exc} [{self.errors} rejected so far]")
+            self._warn(f"dropped a bad sample on {sample.key_expr}: {exc} [{self.errors} rejected so far]")
             return None
         self.received += 1
         self._last = msg
@@ -207,10 +208,10 @@ class RpcClient:
         if not _wait_matching(self._querier, self.timeout):
             raise RpcError(f"no module answers on {self.key} within {self.timeout:g} s")
         for reply in self._querier.get(payload=payload, encoding=self._encoding):
-            if reply.ok is None:
+            if (ok := reply.ok) is None:
                 raise RpcError(f"{self.key}: {reply.err.payload.to_string()}")
             try:
-                return decode(reply.ok.payload.to_bytes(), RpcReply, str(reply.ok.encoding), where=self.key)
+                return decode(ok.payload.to_bytes(), RpcReply, str(ok.encoding), where=self.key)
             except DecodeError as exc:
                 raise RpcError(f"{self.key}: malformed reply: {exc}") from None
         raise RpcError(f"no module answers on {self.key} within {self.timeout:g} s")
@@ -265,7 +266,7 @@ class Node:
 
         def handle(query: zenoh.Query) -> None:
             try:
-                words = self._request_words(query)
+                words = self._request_words(key, query)
                 reply = RpcReply(ok=True, value=codec.plain(vocabulary.dispatch(words)))
             except DecodeError as exc:
                 warn(f"bad request on {exc}")
@@ -275,17 +276,17 @@ class Node:
             except Exception as exc:  # a handler bug answers [fail] and the module keeps serving
                 self.log.exception("%s: command failed", key)
                 reply = RpcReply(ok=False, error=f"internal error: {type(exc).__name__}: {exc}")
-            query.reply(key, encode(reply), encoding=encoding_of(RpcReply))
+            query.reply(key, encode(reply), encoding=_REPLY_ENCODING)
 
         self._serve_raw(key, handle)
 
     @staticmethod
-    def _request_words(query: zenoh.Query) -> list[Any]:
+    def _request_words(key: str, query: zenoh.Query) -> list[Any]:
         payload = query.payload.to_bytes() if query.payload is not None else b""
         encoding = str(query.encoding) if query.encoding is not None else ""
         if encoding.startswith(_TEXT_ENCODINGS):
             return parse_words(payload.decode("utf-8", "replace"))
-        return decode(payload, RpcRequest, where=str(query.key_expr)).words
+        return decode(payload, RpcRequest, where=key).words
 
     def serve_typed(self, key: str, request_cls: type[T], handler: Callable[[T], msgspec.Struct]) -> None:
         """Answers typed requests (e.g. a rollout batch) with a typed reply; errors become reply_err."""
@@ -317,10 +318,10 @@ class Node:
         if not _wait_matching(querier, timeout):
             raise RpcError(f"no module answers on {key} within {timeout:g} s")
         for reply in querier.get(payload=encode(msg), encoding=encoding_of(type(msg))):
-            if reply.ok is None:
+            if (ok := reply.ok) is None:
                 raise RpcError(f"{key}: {reply.err.payload.to_string()}")
             try:
-                return decode(reply.ok.payload.to_bytes(), reply_cls, str(reply.ok.encoding), where=key)
+                return decode(ok.payload.to_bytes(), reply_cls, str(ok.encoding), where=key)
             except DecodeError as exc:
                 raise RpcError(f"{key}: malformed reply: {exc}") from None
         raise RpcError(f"no module answers on {key} within {timeout:g} s")
