@@ -216,6 +216,8 @@ class RolloutPool:
     """A request costs about 1 ms whatever its size (0.12 ms per 16-point trajectory): a smaller
     chunk costs more in requests than it gains in balance."""
     CHUNKS_PER_WORKER = 4
+    DISCOVERY = 2.0
+    """Seconds to look for workers before a batch fails for want of any."""
 
     def __init__(self, node: Node, prefix: str = "teoSim", timeout: float = 30.0, refresh: float = 2.0) -> None:
         self.node, self.prefix, self.timeout, self.refresh = node, prefix, timeout, refresh
@@ -230,8 +232,12 @@ class RolloutPool:
     def run(self, request: RolloutRequest) -> RolloutReply:
         """The batch's replies joined in order; raises RpcError when no worker is left to answer."""
         workers = self.workers()
+        deadline = time.monotonic() + self.DISCOVERY
+        while not workers and time.monotonic() < deadline:   # a young session may not see them yet
+            time.sleep(0.05)
+            workers = self.workers()
         if not workers:
-            raise RpcError(f"no live rollout workers under {self.prefix}/rollout/*")
+            raise RpcError(f"no live rollout workers under {self.prefix}/rollout/* within {self.DISCOVERY:g} s")
         n = len(request.points)
         count = 1 if len(workers) == 1 else max(min(len(workers), n),            # every worker gets some,
                                                 min(len(workers) * self.CHUNKS_PER_WORKER, n // self.MIN_CHUNK))

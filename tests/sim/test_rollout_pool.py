@@ -1,12 +1,13 @@
 """The rollout pool over real simulator workers: load balancing, a worker lost mid-batch, refusals."""
 import threading
+import time
 
 import numpy as np
 import pytest
 
 from modules.dart_sim.rollout import RolloutPool, RolloutRequest
 from shared.bus import RpcError
-from tests.support import Bus
+from tests.support import Bus, wait_until
 
 WORKERS = ("teoSim/rollout/w0", "teoSim/rollout/w1")
 
@@ -21,7 +22,7 @@ def test_a_batch_is_balanced_and_survives_a_worker_killed_midway(bus: Bus) -> No
     procs = {name: bus.spawn("-m", "modules.dart_sim", "--name", name, "--worker", name=name, ready_timeout=30)
              for name in ("w0", "w1")}
     pool = RolloutPool(bus.node())
-    assert pool.workers() == list(WORKERS)
+    assert wait_until(lambda: pool.workers() == list(WORKERS), 10)   # a young session sees them soon
 
     reference = pool.run(batch(512))                  # 8 chunks of 64 shared by both workers
     assert len(reference.workers) == 2 * RolloutPool.CHUNKS_PER_WORKER
@@ -42,3 +43,11 @@ def test_a_batch_is_balanced_and_survives_a_worker_killed_midway(bus: Bus) -> No
     assert set(pool.run(batch(64)).workers) == {WORKERS[0]}          # the lost worker is looked up no more
     with pytest.raises(RpcError, match="outside"):
         pool.run(RolloutRequest(part="rightArm", joints=[0], points=np.full((64, 1, 1), 400.0)))
+
+
+def test_a_batch_with_no_worker_fails_clearly(bus: Bus) -> None:
+    pool = RolloutPool(bus.node())
+    t0 = time.monotonic()
+    with pytest.raises(RpcError, match=r"no live rollout workers under teoSim/rollout/\* within 2 s"):
+        pool.run(batch(4))
+    assert time.monotonic() - t0 < 5
