@@ -149,5 +149,7 @@ class CameraTracker(Module):
                                          stamp=stamp, frame="tracker"))
 
     def status(self) -> dict[str, Any]:
+        rejected = {} if self._source is not None else {           # samples that were not an Image at all
+            "rgb": self.rgb_sub.errors, "depth": self.depth_sub.errors if self.depth_sub is not None else 0}
         return {"frames": self.frames, "bad_frames": self.bad_frames, "unpaired": self.unpaired,
-                "seen": dict(self.seen)}
+                "rejected": rejected, "seen": dict(self.seen)}

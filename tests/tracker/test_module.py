@@ -8,6 +8,7 @@ import pytest
 
 from modules.dart_sim.camera import Primitive
 from shared.bus import messages as msg
+from tests.support import wait_until
 
 from .rendered import YELLOW, YELLOW_HSV, camera, config, pose
 
@@ -52,12 +53,16 @@ def test_module_tracks_bus_frames_with_their_stamps_and_survives_bad_ones(bus, t
     f = feats.recv(timeout=5)
     assert f is not None and not f.valid and f.stamp == 101.0 and np.isnan(f.values).all()
 
-    # a corrupt colour image, a depth image of the wrong size, and bytes that are not a message
+    # a corrupt colour image, a depth image of the wrong size, and bytes that are not a message, one
+    # at a time: megabyte frames sent in a burst may be dropped by Zenoh, as a camera stream may be
     good_rgb, good_depth = _images(rgb, depth, 102.0)
     send(msg.Image(width=640, height=480, encoding="rgb8", data=rgb[:10], stamp=102.0), good_depth)
+    assert wait_until(lambda: rpc.call("status")["bad_frames"] == 1, 5)
     send(_images(rgb, depth, 103.0)[0], msg.Image(width=320, height=240, encoding="mono16",
                                                    data=depth[::2, ::2].copy(), stamp=103.0))
+    assert wait_until(lambda: rpc.call("status")["bad_frames"] == 2, 5)
     node.session.put("teoSim/xtion/rgb", b"\x93garbage", encoding="application/msgpack;cgda.Image/1")
+    assert wait_until(lambda: rpc.call("status")["rejected"] == {"rgb": 1, "depth": 0}, 5)
     send(*_images(rgb, depth, 104.0))
     f = feats.recv(timeout=5)
     assert f is not None and f.valid and f.stamp == 104.0             # still tracking after all that
