@@ -25,14 +25,13 @@ plan = typer.Typer(no_args_is_help=True, help="Drive the CGDA planner: execute, 
 def _call(connect: str | None, namespace: str | None, *words: Any, timeout: float = 10.0) -> Any:
     from modules.cgda_planner.module import RPC_KEY
     from modules.console.connection import Outcome, client_node, client_settings, fail
-    from shared.bus import RpcError
+    from shared.bus import NoAnswer, RpcError
 
     with client_node("cgda-plan", client_settings(connect, namespace)) as node:
         try:
             return node.client(RPC_KEY, timeout=timeout).call(*words)
         except RpcError as exc:
-            code = Outcome.NO_ANSWER if str(exc).startswith("no module answers") else Outcome.FAIL
-            raise fail(str(exc), code) from None
+            raise fail(str(exc), Outcome.NO_ANSWER if isinstance(exc, NoAnswer) else Outcome.FAIL) from None
 
 
 @plan.command("execute")
@@ -52,7 +51,7 @@ def execute(
     """Evolve ACTION in simulation, perform it, and show the progress until the report is written."""
     from modules.cgda_planner.module import PROGRESS_KEY, RPC_KEY, PlannerProgress
     from modules.console.connection import Outcome, client_node, client_settings, fail
-    from shared.bus import RpcError
+    from shared.bus import NoAnswer, RpcError
 
     try:
         joint_list = [int(j) for j in joints.split(",") if j.strip()]
@@ -65,8 +64,7 @@ def execute(
         try:
             started = node.client(RPC_KEY, timeout=10.0).call(*words)
         except RpcError as exc:
-            code = Outcome.NO_ANSWER if str(exc).startswith("no module answers") else Outcome.FAIL
-            raise fail(str(exc), code) from None
+            raise fail(str(exc), Outcome.NO_ANSWER if isinstance(exc, NoAnswer) else Outcome.FAIL) from None
         typer.echo(f"job {started['job']}: run folder {started['run']}")
         if not wait:
             return

@@ -18,7 +18,7 @@ import dartpy as dart
 import msgspec
 import numpy as np
 
-from shared.bus import Node, RpcError, message
+from shared.bus import NoAnswer, Node, RpcError, message
 from shared.robot import fk_batch
 from shared.robot.model import Robot
 
@@ -265,7 +265,7 @@ class _Dispatch:
         self.done: dict[int, RolloutReply] = {}
         self.in_flight = 0
         self.error: RpcError | None = None
-        self.gone: list[RpcError] = []
+        self.gone: list[NoAnswer] = []
         self.changed = threading.Condition()
 
     def run(self, workers: list[str]) -> list[RolloutReply]:
@@ -296,7 +296,7 @@ class _Dispatch:
             except RpcError as exc:
                 with self.changed:
                     self.in_flight -= 1
-                    if str(exc).startswith("no module answers"):
+                    if isinstance(exc, NoAnswer):
                         self.todo.append(i)     # another worker takes it; this one is gone
                         self.gone.append(exc)
                     else:

@@ -120,17 +120,18 @@ def pack(value: Any) -> bytes:
 
 def decode(payload: bytes, cls: type[T], encoding: str | None = None, where: str = "") -> T:
     """Decodes `payload` as `cls`; checks the schema in `encoding` when given."""
+    prefix = f"{where}: " if where else ""
     if encoding is not None:
         expected = encoding_of(cls)
         if encoding != expected:
-            raise DecodeError(f"{where}{': ' if where else ''}schema {encoding!r} where {expected!r} was expected")
+            raise DecodeError(f"{prefix}schema {encoding!r} where {expected!r} was expected")
     decoder = _DECODERS.get(cls)
     if decoder is None:
         decoder = _DECODERS[cls] = msgspec.msgpack.Decoder(cls, dec_hook=_dec_hook)
     try:
         return decoder.decode(payload)
     except (msgspec.DecodeError, msgspec.ValidationError) as exc:
-        raise DecodeError(f"{where}{': ' if where else ''}{schema_of(cls)}: {exc}") from None
+        raise DecodeError(f"{prefix}{schema_of(cls)}: {exc}") from None
 
 
 def pack_header(seq: int, source: str) -> bytes:

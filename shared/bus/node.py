@@ -23,7 +23,7 @@ from shared.bus import codec
 from shared.bus.codec import DecodeError, Header, decode, encode, encoding_of, pack_header
 from shared.bus.keys import alive_key, meta_key, validate_chunk, validate_key
 from shared.bus.messages import RpcReply, RpcRequest
-from shared.bus.rpc import RpcError, Vocabulary
+from shared.bus.rpc import NoAnswer, RpcError, Vocabulary
 from shared.bus.settings import BusSettings, open_session
 from shared.bus.words import parse_words
 
@@ -206,7 +206,7 @@ class RpcClient:
         """The whole reply, failures included; raises RpcError only when no one answers."""
         payload = encode(RpcRequest(list(words)))
         if not _wait_matching(self._querier, self.timeout):
-            raise RpcError(f"no module answers on {self.key} within {self.timeout:g} s")
+            raise NoAnswer(f"no module answers on {self.key} within {self.timeout:g} s")
         for reply in self._querier.get(payload=payload, encoding=self._encoding):
             if (ok := reply.ok) is None:
                 raise RpcError(f"{self.key}: {reply.err.payload.to_string()}")
@@ -214,7 +214,7 @@ class RpcClient:
                 return decode(ok.payload.to_bytes(), RpcReply, str(ok.encoding), where=self.key)
             except DecodeError as exc:
                 raise RpcError(f"{self.key}: malformed reply: {exc}") from None
-        raise RpcError(f"no module answers on {self.key} within {self.timeout:g} s")
+        raise NoAnswer(f"no module answers on {self.key} within {self.timeout:g} s")
 
     def call(self, *words: Any) -> Any:
         """The reply's value; raises RpcError with the module's message on `[fail]`."""
@@ -316,7 +316,7 @@ class Node:
         if querier is None:
             querier = self._queriers[(key, timeout)] = self.session.declare_querier(key, timeout=timeout)
         if not _wait_matching(querier, timeout):
-            raise RpcError(f"no module answers on {key} within {timeout:g} s")
+            raise NoAnswer(f"no module answers on {key} within {timeout:g} s")
         for reply in querier.get(payload=encode(msg), encoding=encoding_of(type(msg))):
             if (ok := reply.ok) is None:
                 raise RpcError(f"{key}: {reply.err.payload.to_string()}")
@@ -324,7 +324,7 @@ class Node:
                 return decode(ok.payload.to_bytes(), reply_cls, str(ok.encoding), where=key)
             except DecodeError as exc:
                 raise RpcError(f"{key}: malformed reply: {exc}") from None
-        raise RpcError(f"no module answers on {key} within {timeout:g} s")
+        raise NoAnswer(f"no module answers on {key} within {timeout:g} s")
 
     def _serve_raw(self, key: str, handle: Callable[[zenoh.Query], None]) -> None:
         queryable = self.session.declare_queryable(key, zenoh.handlers.FifoChannel(256))

@@ -11,6 +11,10 @@ class RpcError(RuntimeError):
     """A command that failed; its text is the `[fail]` reply the caller sees."""
 
 
+class NoAnswer(RpcError):
+    """Nobody serves the key, or nobody answered in time: worth retrying elsewhere, unlike a refusal."""
+
+
 @dataclass(frozen=True)
 class Command:
     words: tuple[str, ...]

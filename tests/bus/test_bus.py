@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 import zenoh
 
-from shared.bus import Node, RpcError, Vocabulary, messages as m, parse_words, format_words
+from shared.bus import NoAnswer, Node, RpcError, Vocabulary, messages as m, parse_words, format_words
 from shared.bus.codec import DecodeError, decode, encode, encoding_of
 from tests.support import Bus, wait_until
 
@@ -91,7 +91,7 @@ def test_rpc_words_errors_and_no_answer(relay: Bus) -> None:
     reply = client.ask("no", "such", "thing")
     assert not reply.ok and "unknown command" in reply.error
     assert not client.ask("get", "errors", 5).ok      # wrong arity answers usage, not a crash
-    with pytest.raises(RpcError, match="no module answers on nobody/rpc"):
+    with pytest.raises(NoAnswer, match="no module answers on nobody/rpc"):
         relay.node().client("nobody/rpc", timeout=0.3).call("help")
 
 
@@ -110,7 +110,7 @@ def test_typed_requests_from_threads_keep_several_servers_busy(bus: Bus) -> None
     assert results == [slow, slow]
     with pytest.raises(RpcError, match="refused: no"):
         node.request("t/relayB/echo", m.Event(kind="fail", source="test", text="no"), m.Event, timeout=5)
-    with pytest.raises(RpcError, match="no module answers on t/nobody/echo"):
+    with pytest.raises(NoAnswer, match="no module answers on t/nobody/echo"):
         node.request("t/nobody/echo", slow, m.Event, timeout=0.3)
 
 
