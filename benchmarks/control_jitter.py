@@ -23,11 +23,13 @@ from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
+import psutil
 import zenoh
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from modules.supervisor.process import end_processes  # noqa: E402
 from shared.bus import BusSettings, Node, free_endpoint, messages as msg  # noqa: E402
 
 
@@ -119,14 +121,9 @@ def main() -> None:
         rtt = raw_round_trip(base, 500)
     finally:
         node.close()
+        end_processes([psutil.Process(p.pid) for p in procs], timeout=5)
         for p in procs:
-            p.terminate()
-        for p in procs:
-            try:
-                p.wait(timeout=5)
-            except subprocess.TimeoutExpired:
-                p.kill()
-                p.wait()
+            p.wait()
         router.close()
 
     rtt50, rtt99 = percentiles(rtt)

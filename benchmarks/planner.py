@@ -36,9 +36,10 @@ import time
 import uuid
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable
 
 import numpy as np
+import psutil
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
@@ -48,6 +49,7 @@ from modules.cgda_planner.features import FeatureMap                  # noqa: E4
 from modules.cgda_planner.rollouts import SimRollouts                 # noqa: E402
 from modules.dart_sim.rollout import RolloutPool, RolloutRequest     # noqa: E402
 from modules.dart_sim.scene import load_scene                         # noqa: E402
+from modules.supervisor.process import end_processes                  # noqa: E402
 from shared.bus import BusSettings, Node                              # noqa: E402
 from shared.cgda.data import read_demonstrations                      # noqa: E402
 from shared.cgda.dmf import DemonstrationSelector                     # noqa: E402
@@ -103,12 +105,8 @@ class Workers:
 
     def stop(self, name: str) -> None:
         proc = self.procs.pop(name)
-        proc.terminate()
-        try:
-            proc.wait(timeout=5)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
+        end_processes([psutil.Process(proc.pid)], timeout=5)
+        proc.wait()
         gone = self.node.watch_presence()
         if not gone.wait(lambda alive: name not in alive, 10):
             raise RuntimeError(f"worker {name} is still announced after it ended")
@@ -157,6 +155,21 @@ def measure(task: Task, node: Node, label: str, seeds: int) -> dict[str, Any]:
             "ert": sum(evals) / ok if ok else float("inf"), "wall": sum(seconds) / ok if ok else float("inf")}
 
 
+def rate(run_batch: Callable[[], object], batch: int, seconds: float = 0.5) -> float:
+    """Trajectories per second of `run_batch` called again and again for `seconds`."""
+    done, t0 = 0, time.perf_counter()
+    while (elapsed := time.perf_counter() - t0) < seconds:
+        run_batch()
+        done += batch
+    return done / elapsed
+
+
+def pairs_text(numerator: list[float], denominator: list[float]) -> str:
+    """The ratio of each measured pair: median [min-max]."""
+    r = np.array(numerator) / np.array(denominator)
+    return f"median {np.median(r):.2f}x [{r.min():.2f}-{r.max():.2f}]"
+
+
 def throughput(node: Node, workers: Workers, batch: int, scene: str,
                repeats: int = 7) -> tuple[list[float], list[float]]:
     """Rollouts/s of PAINT-like trajectories (16 points) with 1 worker and with 2, measured in
@@ -176,11 +189,7 @@ def throughput(node: Node, workers: Workers, batch: int, scene: str,
             for _ in range(2):                                 # warm-up: discovery, first queries
                 evaluate(Q)
             assert len(evaluate.workers) == n, evaluate.workers
-            done, t0 = 0, time.perf_counter()
-            while (elapsed := time.perf_counter() - t0) < 0.5:
-                evaluate(Q)
-                done += batch
-            rates[n].append(done / elapsed)
+            rates[n].append(rate(lambda: evaluate(Q), batch))
             if n == 2:
                 workers.stop("w1")
     return rates[1], rates[2]
@@ -206,11 +215,7 @@ def balance(node: Node, workers: Workers, batch: int, scene: str, repeats: int =
             pool.run(request)
         for _ in range(repeats):
             for i, pool in enumerate((balanced, even)):
-                done, t0 = 0, time.perf_counter()
-                while (elapsed := time.perf_counter() - t0) < 0.5:
-                    pool.run(request)
-                    done += batch
-                rates[i].append(done / elapsed)
+                rates[i].append(rate(lambda: pool.run(request), batch))
     finally:
         hog.kill()
         hog.wait()
@@ -267,18 +272,15 @@ def main() -> None:
         print()
         for batch in args.batch:
             one, two = throughput(workers.node, workers, batch, PAINT_SCENE)
-            pairs = np.array(two) / np.array(one)
             print(f"rollout throughput, PAINT trajectories of 16 points, batches of {batch}: "
                   f"1 worker {np.median(one):.0f}/s, 2 workers {np.median(two):.0f}/s (medians); "
-                  f"ratio of each pair: median {np.median(pairs):.2f}x [{pairs.min():.2f}-{pairs.max():.2f}] "
-                  f"(target >= 1.6x) on {os.cpu_count()} cores")
+                  f"ratio of each pair: {pairs_text(two, one)} (target >= 1.6x) on {os.cpu_count()} cores")
         if {0, 1} <= os.sched_getaffinity(0):
             for batch in args.batch:
                 balanced, even = balance(workers.node, workers, batch, PAINT_SCENE)
-                pairs = np.array(balanced) / np.array(even)
                 print(f"2 workers, one sharing its core with a busy process, batches of {batch}: balanced "
                       f"{np.median(balanced):.0f}/s, even split {np.median(even):.0f}/s (medians); "
-                      f"balanced / even per pair: median {np.median(pairs):.2f}x [{pairs.min():.2f}-{pairs.max():.2f}]")
+                      f"balanced / even per pair: {pairs_text(balanced, even)}")
         for task, (ert, wall), value in ratios:
             print(f"{task.name} / {task.strategy}: ERT(GA) / ERT(CMA-ES) = {ert} (wall time {wall}); "
                   f"target >= 5x: {'met' if value >= 5 else 'NOT met'}")

@@ -30,11 +30,13 @@ def test_a_batch_is_balanced_and_survives_a_worker_killed_midway(bus: Bus) -> No
     assert reference.xyz.shape == (512, 16, 3)
 
     killer = threading.Timer(0.05, procs["w1"].kill)  # while the chunks are being answered
+    t0 = time.monotonic()
     killer.start()
     try:
         survived = pool.run(batch(4096))
     finally:
         killer.cancel()
+    assert time.monotonic() - t0 > 0.05                # the kill came before the batch was done
     assert procs["w1"].wait(timeout=5) != 0
     assert survived.xyz.shape == (4096, 16, 3)
     np.testing.assert_allclose(survived.xyz[:512], reference.xyz, atol=1e-9)   # chunk 0 alike whoever served it
