@@ -21,8 +21,8 @@ modules:
     ready: {keys: [teoSim/hw/rightArm/state], timeout: 30}
     stop_timeout: 3
   - id: worker
-    module: dart_sim
-    parameters: {scene: apps/scenes/paint_wall.yaml, worker: true}
+    module: rollout_worker
+    parameters: {scene: apps/scenes/paint_wall.yaml}
     ready: {queryables: [teoSim/rollout/worker], timeout: 30}
     stop_timeout: 3
   - id: tracker

@@ -30,6 +30,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from shared.bus import BusSettings, Node, Vocabulary, free_endpoint, messages as m  # noqa: E402
+from shared.contracts.camera import Image  # noqa: E402
 
 
 
@@ -71,7 +72,7 @@ def pong_ours(endpoint: str) -> None:
     with Node("pong", BusSettings(connect=(endpoint,))) as node:
         pub = node.publisher("bench/pong", m.Event, latched=False)
         node.subscriber("bench/ping", m.Event, on_message=pub.put, latched=False)
-        voc = Vocabulary()
+        voc = Vocabulary(status=lambda: {})
         voc.add("echo", lambda payload: payload)
         node.serve("bench/rpc", voc)
         sys.stdin.read()
@@ -193,13 +194,13 @@ def image_stream(seconds: float) -> tuple[float, int, int]:
                                stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
     try:
         with Node("camera", BusSettings(connect=(), listen=(endpoint,))) as node:
-            pub = node.publisher("bench/rgb", m.Image, latched=False)
+            pub = node.publisher("bench/rgb", Image, latched=False)
             assert pub.wait_matching(10)
             time.sleep(0.2)
             frame = np.random.default_rng(0).integers(0, 255, (480, 640, 3), dtype=np.uint8)
             sent, t0 = 0, time.monotonic()
             while (now := time.monotonic()) - t0 < seconds:
-                pub.put(m.Image(width=640, height=480, encoding="rgb8", data=frame, stamp=now))
+                pub.put(Image(width=640, height=480, encoding="rgb8", data=frame, stamp=now))
                 sent += 1
                 time.sleep(max(0.0, t0 + sent / 30.0 - time.monotonic()))
             time.sleep(0.5)
@@ -213,7 +214,7 @@ def image_stream(seconds: float) -> tuple[float, int, int]:
 def count_images(endpoint: str) -> None:
     with Node("viewer", BusSettings(connect=(endpoint,))) as node:
         stamps: list[float] = []
-        node.subscriber("bench/rgb", m.Image, depth=1024, on_message=lambda img: stamps.append(img.stamp),
+        node.subscriber("bench/rgb", Image, depth=1024, on_message=lambda img: stamps.append(img.stamp),
                         latched=False)
         sys.stdin.read()
         print(len(stamps), stamps[0] if stamps else 0, stamps[-1] if stamps else 0)

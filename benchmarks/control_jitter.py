@@ -30,7 +30,8 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from modules.supervisor.process import end_processes  # noqa: E402
-from shared.bus import BusSettings, Node, free_endpoint, messages as msg  # noqa: E402
+from shared.bus import BusSettings, Node, free_endpoint  # noqa: E402
+from shared.contracts.board import JointCommand, JointState  # noqa: E402
 
 
 
@@ -90,7 +91,7 @@ def main() -> None:
             raise SystemExit("controller_manager did not start")
 
         arrivals: list[float] = []
-        node.subscriber("teoSim/leftArm/state", msg.JointState, depth=1,
+        node.subscriber("teoSim/leftArm/state", JointState, depth=1,
                         on_message=lambda _m: arrivals.append(time.perf_counter()))
         time.sleep(0.5)
         arrivals.clear()
@@ -100,7 +101,7 @@ def main() -> None:
         jitter = np.abs(periods - 0.01)
 
         seen: dict[float, float] = {}
-        node.subscriber("teoSim/hw/leftArm/setpoint", msg.JointCommand, depth=1, latched=False,
+        node.subscriber("teoSim/hw/leftArm/setpoint", JointCommand, depth=1, latched=False,
                         on_message=lambda c: c.mode == "vel" and seen.setdefault(float(c.values[0]), time.perf_counter()))
         rpc = node.client("teoSim/leftArm/rpc", timeout=5.0)
         rpc.call("set", "icmd", "cmod", 0, "vel")

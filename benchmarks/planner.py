@@ -2,7 +2,7 @@
 on CLEAN and PAINT; and rollout throughput with 1 and 2 simulator workers.
 
 Everything goes through the real path of `cgda_planner`: `SimRollouts` → `spread_rollouts` over
-Zenoh → `dart_sim --worker` processes, on a private router and namespace. Demonstrations are the
+Zenoh → `rollout_worker` processes, on a private router and namespace. Demonstrations are the
 planner's scripted ones, learned with DMF and generalization as the apps do.
 
 - CLEAN (TEO's left arm, joints 0 1 3, features X Y Z mm, ε = 20 mm): individual evolution over
@@ -47,8 +47,8 @@ sys.path.insert(0, str(ROOT))
 from modules.cgda_planner import demonstrations                      # noqa: E402
 from modules.cgda_planner.features import FeatureMap                  # noqa: E402
 from modules.cgda_planner.rollouts import SimRollouts                 # noqa: E402
-from modules.dart_sim.rollout import RolloutPool, RolloutRequest     # noqa: E402
-from modules.dart_sim.scene import load_scene                         # noqa: E402
+from shared.contracts.rollouts import RolloutPool, RolloutRequest     # noqa: E402
+from shared.scene import load_scene                         # noqa: E402
 from modules.supervisor.process import end_processes                  # noqa: E402
 from shared.bus import BusSettings, Node                              # noqa: E402
 from shared.cgda.data import read_demonstrations                      # noqa: E402
@@ -81,7 +81,7 @@ class Task:
 
 
 class Workers:
-    """A private router and `dart_sim --worker` processes, ended by pid."""
+    """A private router and `rollout_worker` processes, ended by pid."""
 
     def __init__(self) -> None:
         import socket
@@ -96,8 +96,8 @@ class Workers:
 
     def start(self, name: str, scene: str) -> None:
         env = {**os.environ, **self.node.settings.to_env(), "PYTHONPATH": str(ROOT)}
-        self.procs[name] = subprocess.Popen([sys.executable, "-m", "modules.dart_sim", "--name", name, "--scene", scene,
-                                             "--worker"], env=env, cwd=ROOT, stdout=subprocess.DEVNULL,
+        self.procs[name] = subprocess.Popen([sys.executable, "-m", "modules.rollout_worker", "--name", name, "--scene",
+                                             scene], env=env, cwd=ROOT, stdout=subprocess.DEVNULL,
                                             stderr=subprocess.DEVNULL)
         presence = self.node.watch_presence()
         if not presence.wait(lambda alive: name in alive, 30):
@@ -247,7 +247,7 @@ def main() -> None:
                  Task("PAINT first 3 squares", PAINT_SCENE, "rightArm", paint, pf, "full", 3, 8.0, 20000)]
         if args.throughput_only:
             tasks = []
-        print(f"{args.seeds} seeds per row; joints {JOINTS}; one dart_sim --worker; budget per evolution as listed\n")
+        print(f"{args.seeds} seeds per row; joints {JOINTS}; one rollout_worker; budget per evolution as listed\n")
         head = (f"{'task':<22} {'strategy':<10} {'optimizer':<12} {'ok':>5} {'evals median [min-max]':>24} "
                 f"{'ERT':>8} {'s/success':>9}  {'ERT GA/CMA':>10} {'time GA/CMA':>11}")
         print(head)

@@ -9,9 +9,11 @@ from typing import Callable
 
 import numpy as np
 
-from modules.dart_sim.rollout import DartKinematics, DHKinematics, Rollout, RolloutRequest
-from modules.dart_sim.scene import load_scene
-from modules.dart_sim.world import SimWorld
+from shared.contracts.rollouts import RolloutRequest
+
+from shared.sim.rollout import DartKinematics, DHKinematics, Rollout
+from shared.scene import load_scene
+from shared.sim.world import SimWorld
 from shared.robot import fk_batch, load_robot
 
 

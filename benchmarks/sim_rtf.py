@@ -8,9 +8,9 @@ import time
 
 import numpy as np
 
-from modules.dart_sim.camera import DepthCamera
-from modules.dart_sim.scene import load_scene
-from modules.dart_sim.world import SimWorld
+from shared.sim.camera import DepthCamera
+from shared.scene import load_scene
+from shared.sim.world import SimWorld
 from shared.robot import ik, load_robot
 
 

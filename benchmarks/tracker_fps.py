@@ -28,9 +28,11 @@ sys.path.insert(0, str(ROOT))
 
 from modules.camera_tracker.config import TrackerConfig, load_config  # noqa: E402
 from modules.camera_tracker.tracker import Tracker  # noqa: E402
-from modules.dart_sim.camera import DepthCamera, Primitive  # noqa: E402
-from modules.dart_sim.scene import CameraSpec  # noqa: E402
-from shared.bus import BusSettings, Node, messages as m  # noqa: E402
+from shared.sim.camera import DepthCamera, Primitive  # noqa: E402
+from shared.scene import CameraSpec  # noqa: E402
+from shared.bus import BusSettings, Node  # noqa: E402
+from shared.contracts.camera import Image  # noqa: E402
+from shared.contracts.tracker import Features  # noqa: E402
 from shared.bus import free_endpoint  # noqa: E402
 
 
@@ -96,10 +98,10 @@ def end_to_end(cam: DepthCamera, rgb: np.ndarray, depth: np.ndarray, cfg: Tracke
         try:
             presence = node.watch_presence()
             presence.wait(lambda alive: "camera_tracker" in alive, 20)
-            rgb_pub = node.publisher("teoSim/xtion/rgb", m.Image, latched=False)
-            depth_pub = node.publisher("teoSim/xtion/depth", m.Image, latched=False)
+            rgb_pub = node.publisher("teoSim/xtion/rgb", Image, latched=False)
+            depth_pub = node.publisher("teoSim/xtion/depth", Image, latched=False)
             got: list[float] = []
-            node.subscriber("tracker/marker/features", m.Features, latched=False,
+            node.subscriber("tracker/marker/features", Features, latched=False,
                             on_message=lambda f: got.append(f.stamp))
             if not (rgb_pub.wait_matching(5) and depth_pub.wait_matching(5)):
                 raise RuntimeError("the tracker module does not subscribe to the image keys")
@@ -107,8 +109,8 @@ def end_to_end(cam: DepthCamera, rgb: np.ndarray, depth: np.ndarray, cfg: Tracke
             next_t = time.monotonic()
             for i in range(n):
                 stamp = float(i)
-                rgb_pub.put(m.Image(width=640, height=480, encoding="rgb8", data=rgb, stamp=stamp))
-                depth_pub.put(m.Image(width=640, height=480, encoding="mono16", data=depth, stamp=stamp))
+                rgb_pub.put(Image(width=640, height=480, encoding="rgb8", data=rgb, stamp=stamp))
+                depth_pub.put(Image(width=640, height=480, encoding="mono16", data=depth, stamp=stamp))
                 next_t += 1.0 / rate
                 time.sleep(max(0.0, next_t - time.monotonic()))
             deadline = time.monotonic() + 3

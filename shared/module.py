@@ -14,12 +14,11 @@ import signal
 import sys
 import threading
 import time
-from dataclasses import replace
 from pathlib import Path
 from typing import Any, ClassVar, Sequence
 
 from shared.bus import BusSettings, Node, Vocabulary, join, validate_chunk
-from shared.bus.settings import split_endpoints
+from shared.contracts import keys
 
 
 class Module:
@@ -34,7 +33,7 @@ class Module:
         self.args: argparse.Namespace
         self.prefix: str = "teoSim"
         self.log = logging.getLogger(self.name)
-        self.vocabulary = Vocabulary()
+        self.vocabulary = Vocabulary(status=self._status)
         self.updates = 0
         self._stop = threading.Event()
 
@@ -90,18 +89,7 @@ class Module:
 
     @staticmethod
     def settings_from(args: argparse.Namespace) -> BusSettings:
-        s = BusSettings.from_env()
-        if args.connect is not None:
-            s = replace(s, connect=tuple(split_endpoints(args.connect)))
-        if args.listen is not None:
-            s = replace(s, listen=tuple(split_endpoints(args.listen)))
-        if args.namespace is not None:
-            s = replace(s, namespace=args.namespace)
-        if args.config is not None:
-            s = replace(s, config_file=args.config)
-        if args.prefix is not None:
-            s = replace(s, prefix=validate_chunk(args.prefix, "prefix"))
-        return s
+        return BusSettings.from_flags(args.connect, args.listen, args.namespace, args.config, args.prefix)
 
     @classmethod
     def main(cls, argv: Sequence[str] | None = None) -> int:
@@ -119,8 +107,6 @@ class Module:
         self.prefix = settings.prefix
         for sig in (signal.SIGINT, signal.SIGTERM):
             signal.signal(sig, lambda *_: self._stop.set())
-        self.vocabulary.add("help", self.vocabulary.help, help="this list")
-        self.vocabulary.add("status", self._status, help="module state and counters")
         self.vocabulary.add("quit", self._quit, help="stop the module")
         try:
             self.node = Node(args.name, settings, presence=False)
@@ -133,7 +119,7 @@ class Module:
             self.log.error("configure failed: %s", exc, exc_info=self.log.isEnabledFor(logging.DEBUG))
             self.node.close()
             return 1
-        self.node.serve(f"{args.name}/rpc", self.vocabulary)
+        self.node.serve(keys.module_rpc(args.name), self.vocabulary)
         self.node.announce()              # presence last: "alive" means configured and serving
         self.log.info("running (prefix %s, period %g s)", self.prefix, self.period)
         try:

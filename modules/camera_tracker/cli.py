@@ -63,8 +63,3 @@ def track(
     except (ConfigError, SourceError, FrameError) as exc:
         typer.echo(f"error: {exc}", err=True)
         raise typer.Exit(2) from None
-
-
-def register(app: typer.Typer) -> None:
-    """Adds `track` to the `cgda` app."""
-    app.command("track")(track)

@@ -14,7 +14,9 @@ from typing import Any, Iterator
 
 import numpy as np
 
-from shared.bus import messages as msg
+from shared.contracts import keys
+from shared.contracts.camera import Image
+from shared.contracts.tracker import Features
 from shared.bus.node import BurstLog
 from shared.module import Module
 
@@ -25,7 +27,7 @@ from .tracker import FrameError, Observation, Tracker
 PAIR_WINDOW = 4        # colour frames kept waiting for their depth frame before one is dropped
 
 
-def image_array(image: msg.Image, key: str, encoding: str) -> np.ndarray:
+def image_array(image: Image, key: str, encoding: str) -> np.ndarray:
     """The pixels of an Image message, checked against its own width, height and encoding."""
     shape, dtype = {"rgb8": ((image.height, image.width, 3), np.uint8),
                     "mono16": ((image.height, image.width), np.uint16)}[encoding]
@@ -37,8 +39,8 @@ def image_array(image: msg.Image, key: str, encoding: str) -> np.ndarray:
     return image.data
 
 
-def features_message(o: Observation, stamp: float) -> msg.Features:
-    return msg.Features(object=o.name, names=list(o.names), values=o.values, units=list(o.units),
+def features_message(o: Observation, stamp: float) -> Features:
+    return Features(object=o.name, names=list(o.names), values=o.values, units=list(o.units),
                         valid=o.valid, stamp=stamp)
 
 
@@ -66,8 +68,8 @@ class CameraTracker(Module):
         self.depth_needed = config.camera.depth
         names = [n for o in config.objects for n in config.published(o)] + \
                 [s.name for s in config.surfaces] + [d.name for d in config.derived]
-        self.pubs = {n: self.node.publisher(f"tracker/{n}/features", msg.Features, latched=False) for n in names}
-        self.debug_pub = self.node.publisher("tracker/debug", msg.Image, latched=False, express=False)
+        self.pubs = {n: self.node.publisher(keys.tracker_features(n), Features, latched=False) for n in names}
+        self.debug_pub = self.node.publisher(keys.tracker_debug(), Image, latched=False, express=False)
         self.frames = self.bad_frames = self.unpaired = 0
         self.seen = dict.fromkeys(names, 0)
         self._warn = BurstLog(self.log)
@@ -77,13 +79,13 @@ class CameraTracker(Module):
             if not is_device(args.source):
                 self.period = 1.0 / args.fps        # a file plays at its rate; a device paces itself
             return
-        self.rgb_key = args.rgb or self.key("xtion", "rgb")
-        self.depth_key = args.depth or self.key("xtion", "depth")
-        self.rgb_sub = self.node.subscriber(self.rgb_key, msg.Image, depth=PAIR_WINDOW, latched=False)
-        self.depth_sub = self.node.subscriber(self.depth_key, msg.Image, depth=PAIR_WINDOW, latched=False) \
+        self.rgb_key = args.rgb or keys.camera(self.prefix, "rgb")
+        self.depth_key = args.depth or keys.camera(self.prefix, "depth")
+        self.rgb_sub = self.node.subscriber(self.rgb_key, Image, depth=PAIR_WINDOW, latched=False)
+        self.depth_sub = self.node.subscriber(self.depth_key, Image, depth=PAIR_WINDOW, latched=False) \
             if self.depth_needed else None
-        self._pending: deque[msg.Image] = deque()
-        self._depths: dict[float, msg.Image] = {}
+        self._pending: deque[Image] = deque()
+        self._depths: dict[float, Image] = {}
 
     # -- periodic ------------------------------------------------------------------------------
     def update(self) -> None:
@@ -110,7 +112,7 @@ class CameraTracker(Module):
             self._pending.popleft()
             self._frame(rgb, depth)
 
-    def _frame(self, rgb: msg.Image, depth: msg.Image | None) -> None:
+    def _frame(self, rgb: Image, depth: Image | None) -> None:
         try:
             colour = image_array(rgb, self.rgb_key, "rgb8")
             self._track(colour, image_array(depth, self.depth_key, "mono16") if depth is not None else None,
@@ -145,7 +147,7 @@ class CameraTracker(Module):
         every = self.args.debug_every
         if every > 0 and self.frames % every == 0 and self.debug_pub.matching:
             img = self.tracker.annotate(rgb, observations)
-            self.debug_pub.put(msg.Image(width=img.shape[1], height=img.shape[0], encoding="rgb8", data=img,
+            self.debug_pub.put(Image(width=img.shape[1], height=img.shape[0], encoding="rgb8", data=img,
                                          stamp=stamp, frame="tracker"))
 
     def status(self) -> dict[str, Any]:

@@ -23,9 +23,9 @@ plan = typer.Typer(no_args_is_help=True, help="Drive the CGDA planner: execute, 
 
 
 def _call(connect: str | None, namespace: str | None, *words: Any, timeout: float = 10.0) -> Any:
-    from modules.cgda_planner.module import RPC_KEY
-    from modules.console.connection import Outcome, client_node, client_settings, fail
     from shared.bus import NoAnswer, RpcError
+    from shared.contracts.planner import RPC_KEY
+    from shared.tool import Outcome, client_node, client_settings, fail
 
     with client_node("cgda-plan", client_settings(connect, namespace)) as node:
         try:
@@ -49,9 +49,9 @@ def execute(
     namespace: Namespace = None,
 ) -> None:
     """Evolve ACTION in simulation, perform it, and show the progress until the report is written."""
-    from modules.cgda_planner.module import PROGRESS_KEY, RPC_KEY, PlannerProgress
-    from modules.console.connection import Outcome, client_node, client_settings, fail
     from shared.bus import NoAnswer, RpcError
+    from shared.contracts.planner import PROGRESS_KEY, RPC_KEY, PlannerProgress
+    from shared.tool import Outcome, client_node, client_settings, fail
 
     try:
         joint_list = [int(j) for j in joints.split(",") if j.strip()]
@@ -116,8 +116,3 @@ def job(connect: Connect = None, namespace: Namespace = None) -> None:
 def cancel(connect: Connect = None, namespace: Namespace = None) -> None:
     """Stop the running job; its checkpoint stays, so the same `execute` resumes it."""
     typer.echo(_call(connect, namespace, "cancel"))
-
-
-def register(app: typer.Typer) -> None:
-    """Adds `plan` (execute, learn, actions, job, cancel) to the `cgda` app."""
-    app.add_typer(plan, name="plan")

@@ -19,8 +19,8 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from modules.dart_sim.rollout import RolloutReply
-from modules.dart_sim.scene import PaintWall, WallSpec
+from shared.contracts.rollouts import RolloutReply
+from shared.scene import PaintWall, WallSpec
 
 SPATIAL = ("X", "Y", "Z")
 WALL = ("painted", "painted_Y", "painted_Z")

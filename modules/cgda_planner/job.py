@@ -15,7 +15,7 @@ from typing import Any, Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
-from modules.dart_sim.scene import WallSpec
+from shared.scene import WallSpec
 from shared.bus import Node
 from shared.cgda.execution import STRATEGIES, Execution, ExecutionResult, Progress
 from shared.cgda.generalization import GeneralizedAction

@@ -19,45 +19,24 @@ import time
 from pathlib import Path
 from typing import Any
 
-import msgspec
 
-from modules.dart_sim.scene import load_scene
-from shared.bus import RpcError, message
+from shared.bus import RpcError
 from shared.cgda.data import DataError, read_demonstration, read_demonstrations
 from shared.cgda.dmf import DemonstrationSelector, FeatureSelector
 from shared.cgda.generalization import Generalizer, learn
 from shared.cgda.library import ActionLibrary, LibraryError
 from shared.cgda.recognition import rank
+from shared.contracts.planner import PROGRESS_KEY, RPC_KEY, PlannerProgress
 from shared.module import Module
 from shared.robot import load_robot
+from shared.scene import load_scene
 
 from . import demonstrations
 from .features import FeatureError, FeatureMap
 from .job import EXIT_FAILED, ExecuteRequest, Job, JobState, RequestError
 from .report import RunFolder, RunFolderError
 
-RPC_KEY = "cgda/planner/rpc"
-PROGRESS_KEY = "cgda/planner/progress"
 DEMO_SUFFIXES = (".csv", ".log", ".txt")
-
-
-@message("cgda.PlannerProgress", 1)
-class PlannerProgress(msgspec.Struct, kw_only=True):
-    """A job's progress: point i of N, its generation, evaluations and best fitness so far."""
-    job: str
-    action: str
-    strategy: str
-    optimizer: str
-    state: str
-    point: int
-    points: int
-    generation: int
-    evaluations: int
-    best_fitness: float
-    text: str = ""
-    run: str = ""
-    exit_code: int | None = None
-    stamp: float = 0.0
 
 
 def demonstration_files(sources: list[Any]) -> list[Path]:
@@ -113,13 +92,14 @@ class Planner(Module):
         self._progress = self.node.publisher(PROGRESS_KEY, PlannerProgress)
         v = self.vocabulary
         v.add("learn", self.learn, help="DMF + generalization of demonstration files/folders into the library",
-              args="NAME FILE…")
-        v.add("recognize", self.recognize, help="rank the library's actions against a demonstration", args="FILE")
-        v.add("actions", self.library.names, help="actions in the library")
+              args="NAME FILE…", timeout=60.0)
+        v.add("recognize", self.recognize, help="rank the library's actions against a demonstration", args="FILE",
+              read=True)
+        v.add("actions", self.library.names, help="actions in the library", read=True)
         v.add("execute", self.execute, help="evolve ACTION in simulation and perform it; options: --strategy "
               "full|individual|iet --optimizer ga|cmaes --arm A --joints (…) --seed N --points N --epsilon E "
               "--perform true|false --segment S", args="ACTION [--option value]…")
-        v.add("job", self.job_status, help="the current (or last) job")
+        v.add("job", self.job_status, help="the current (or last) job", read=True)
         v.add("cancel", self.cancel, help="stop the running job (its checkpoint stays)")
         self.node.serve(RPC_KEY, self.vocabulary)
         if args.demos:

@@ -23,7 +23,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from shared.bus import Node, RpcError
-from shared.bus import messages as msg
+from shared.contracts import keys
+from shared.contracts.board import BoardClient, JointCommand, Mode
+from shared.contracts.sim import SimClient
+from shared.contracts.tracker import Features
 
 from .features import FeatureMap, canonical
 
@@ -79,17 +82,15 @@ class Performer:
 
     def perform(self, start: np.ndarray, trajectory: np.ndarray, cancel: threading.Event) -> Performance:
         self.check(start, trajectory)
-        sim = self.node.client(f"{self.prefix}/sim/rpc", timeout=5.0)
-        board = self.node.client(f"{self.prefix}/{self.part}/rpc", timeout=5.0)
-        state = self.node.subscriber(f"{self.prefix}/{self.part}/state", msg.JointState, depth=4)
-        command = self.node.publisher(f"{self.prefix}/{self.part}/command", msg.JointCommand, latched=False)
-        camera = CameraFeatures(self.node.subscriber("tracker/*/features", msg.Features, depth=256, latched=False),
-                                self.features.keys)
+        sim = SimClient(self.node, keys.sim_rpc(self.prefix))
+        board = BoardClient(self.node, self.prefix, self.part)
+        state, command = board.state(), board.commands()
+        camera = CameraFeatures(self.node.subscriber(keys.tracker_features("*"), Features, depth=256,
+                                                     latched=False), self.features.keys)
         try:
-            sim.call("reset")
-            dof = len(start)
-            for j in range(dof):
-                board.call("set", "icmd", "cmod", j, "posd")
+            sim.reset()
+            for j in range(len(start)):
+                board.set_mode(j, Mode.POSD)
             self._settle(state, command, start, cancel)
             poses = self.expand(start, trajectory)
             measured, seen, reached = [], [], []
@@ -99,17 +100,17 @@ class Performer:
                 for s in range(1, steps + 1):
                     if cancel.is_set():
                         raise PerformanceError("cancelled")
-                    command.put(msg.JointCommand(mode="posd", values=previous + (target - previous) * s / steps))
+                    command.put(JointCommand(mode=Mode.POSD, values=previous + (target - previous) * s / steps))
                     time.sleep(1.0 / self.rate)
                 reached.append(self._settle(state, command, target, cancel))
                 settled = time.time()
-                scene = sim.call("scene")
-                xyz = 1000.0 * np.asarray(scene["objects"].get(self.held, [np.nan] * 3), float)
-                measured.append(self.features.row(xyz, float(scene["percent"]), scene["order"]))
+                scene = sim.scene()
+                xyz = 1000.0 * (scene.position(self.held) if self.held in scene.objects else np.full(3, np.nan))
+                measured.append(self.features.row(xyz, scene.percent, scene.order))
                 seen.append(camera.since(settled))
                 previous = target
             return Performance(np.array(measured), None if camera.absent else np.array(seen),
-                               np.array(reached), list(scene["order"]))
+                               np.array(reached), list(scene.order))
         except RpcError as exc:
             raise PerformanceError(f"performing on {self.prefix}/{self.part}: {exc}") from None
 
@@ -117,7 +118,7 @@ class Performer:
         """Keeps streaming `target` until the arm is within tolerance of it; returns the reached pose."""
         deadline = time.monotonic() + self.settle_timeout
         while not cancel.is_set():
-            command.put(msg.JointCommand(mode="posd", values=np.asarray(target, float)))
+            command.put(JointCommand(mode=Mode.POSD, values=np.asarray(target, float)))
             state.next(timeout=1.0 / self.rate)          # wait for a fresh state sample
             now = state.latest()
             if now is not None and np.abs(now.position - target).max() <= self.settle_tolerance:

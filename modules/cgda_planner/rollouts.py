@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from modules.dart_sim.rollout import RolloutPool, RolloutRequest
+from shared.contracts.rollouts import RolloutPool, RolloutRequest
 from shared.bus import Node
 
 from .features import FeatureMap

@@ -43,9 +43,9 @@ def console(
     Exit code of a script: 0 when every command succeeds, 1 at the first that fails (it stops
     there), 2 when nobody answers.
     """
-    from modules.console.connection import client_node, client_settings
     from modules.console.repl import Console, default_history, prompt_session, rpc_key
     from shared.bus import InvalidKey
+    from shared.tool import client_node, client_settings
 
     try:
         key = rpc_key(target)
@@ -71,8 +71,8 @@ def echo(
     namespace: Namespace = None,
 ) -> None:
     """Print the samples on a key, decoded by their schema."""
-    from modules.console.connection import client_node, client_settings
     from modules.console.echo import echo as run_echo
+    from shared.tool import client_node, client_settings
 
     key = _key(key, "KEY")
     with client_node("echo", client_settings(connect, namespace)) as node:
@@ -89,8 +89,8 @@ def hz(
     namespace: Namespace = None,
 ) -> None:
     """Report the rate of samples on a key, with min/max/std of the intervals, once a second."""
-    from modules.console.connection import client_node, client_settings
     from modules.console.hz import hz as run_hz
+    from shared.tool import client_node, client_settings
 
     key = _key(key, "KEY")
     with client_node("hz", client_settings(connect, namespace)) as node:
@@ -112,8 +112,8 @@ def pub(
     namespace: Namespace = None,
 ) -> None:
     """Publish a message built from the command line, checked against its schema."""
-    from modules.console.connection import client_node, client_settings, fail
     from modules.console.pub import FieldError, build_message, publish
+    from shared.tool import client_node, client_settings, fail
 
     key = _key(key, "KEY")
     given = fields or []
@@ -130,6 +130,6 @@ def pub(
 
 
 def register(app: typer.Typer) -> None:
-    """Adds console, echo, hz and pub to `app`."""
+    """Adds console, echo, hz and pub to `app`: `python -m modules.console`'s commands."""
     for command in (console, echo, hz, pub):
         app.command()(command)

@@ -19,9 +19,10 @@ from prompt_toolkit.history import FileHistory
 from prompt_toolkit.input import Input
 from prompt_toolkit.output import Output
 
-from modules.console.connection import Outcome
 from shared.bus import RpcClient, RpcError, WordsError, format_words, parse_words, validate_key
 from shared.bus.messages import RpcReply
+from shared.bus.rpc import DEFAULT_TIMEOUT
+from shared.tool import Outcome
 
 _UNQUOTED_SEMICOLON = re.compile(r';(?=(?:[^"]*"[^"]*")*[^"]*$)')
 _PLACEHOLDER_CHARS = set("()<>[]{}|=…")
@@ -47,14 +48,21 @@ def split_commands(text: str) -> list[str]:
 
 
 def is_help_table(value: Any) -> bool:
+    """`[[usage, text, declaration], …]` (`declaration` a map; older servers send two columns)."""
     return isinstance(value, list) and all(
-        isinstance(row, list) and len(row) == 2 and all(isinstance(c, str) for c in row) for row in value)
+        isinstance(row, list) and len(row) in (2, 3) and all(isinstance(c, str) for c in row[:2])
+        and (len(row) == 2 or isinstance(row[2], dict)) for row in value)
 
 
-def format_help(rows: list[list[str]]) -> str:
-    """The `help` reply as an aligned two-column list."""
-    width = max((len(usage) for usage, _ in rows), default=0)
-    return "\n".join(f"  {usage:<{width}}  {text}".rstrip() for usage, text in rows)
+def format_help(rows: list[list[Any]]) -> str:
+    """The `help` reply as an aligned two-column list; a long-running command says how long it may take."""
+    width = max((len(row[0]) for row in rows), default=0)
+    return "\n".join(f"  {row[0]:<{width}}  {row[1]}{_long_running(row)}".rstrip() for row in rows)
+
+
+def _long_running(row: list[Any]) -> str:
+    timeout = row[2].get("timeout", DEFAULT_TIMEOUT) if len(row) == 3 else DEFAULT_TIMEOUT
+    return f" (may take up to {timeout:g} s)" if timeout > DEFAULT_TIMEOUT else ""
 
 
 def format_reply(reply: RpcReply) -> str:

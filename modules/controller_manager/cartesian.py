@@ -17,14 +17,14 @@ from typing import Any
 import numpy as np
 from scipy.spatial.transform import Rotation, Slerp
 
-from modules.controller_manager.backends.base import Mode
 from modules.controller_manager.control_board import ControlBoard
-from shared.bus import Node, RpcError, Vocabulary, join
+from shared.bus import Node, RpcError, Vocabulary
+from shared.contracts import keys
+from shared.contracts.board import Mode
+from shared.contracts.cartesian import FRAMES, IDLE, MOVJ, MOVL, MOVV
 from shared.robot import fk, ik, jacobian, matrix_to_pose, pose_to_matrix
 from shared.robot.model import Part
 
-IDLE, MOVJ, MOVL, MOVV = "ccnc", "ccjc", "cclc", "ccvc"
-FRAMES = ("cpfb", "cpft")                   # base frame, TCP frame
 
 
 class CartesianControl:
@@ -33,20 +33,20 @@ class CartesianControl:
     def __init__(self, node: Node, prefix: str, part: Part, board: ControlBoard) -> None:
         self.node, self.board = node, board
         self.part = part
-        self.key = join(prefix, part.name, "CartesianControl", "rpc")
+        self.key = keys.cartesian_rpc(prefix, part.name)
         self.params: dict[str, Any] = {"cptd": 2.0, "cpts": 0.05, "cpcp": 0.05,
                                        "cpwp": 0.03, "cpf": "cpfb"}
         self.state = IDLE
         self._tool = np.eye(4)
         self._halt = threading.Event()
         self._worker: threading.Thread | None = None
-        self.vocabulary = Vocabulary()
+        self.vocabulary = Vocabulary(status=self.status)
 
     def open(self) -> None:
         v = self.vocabulary
         pose = "X Y Z RX RY RZ"
-        v.add("stat", self.stat, help="state vocab, tool pose (m, scaled axis-angle rad), timestamp")
-        v.add("inv", self.inv, help="IK: joint values (deg) for a pose, no motion", args=pose)
+        v.add("stat", self.stat, help="state vocab, tool pose (m, scaled axis-angle rad), timestamp", read=True)
+        v.add("inv", self.inv, help="IK: joint values (deg) for a pose, no motion", args=pose, read=True)
         v.add("movj", lambda *x: self._ok(self.movj(x)), help="joint-space move to a pose", args=pose)
         v.add("relj", lambda *x: self._ok(self.movj(x, relative=True)), help="joint-space move by a pose "
               "offset (frame cpf)", args=pose)
@@ -54,11 +54,11 @@ class CartesianControl:
         v.add("movv", lambda *x: self._ok(self.movv(x)), help="constant twist (m/s, rad/s; frame cpf)",
               args="VX VY VZ WX WY WZ")
         v.add("stop", lambda: self._ok(self.stop()), help="stop and hold position")
-        v.add("wait", self.wait, help="wait until the motion ends (timeout s, 0 = none)", args="[T]")
+        v.add("wait", self.wait, help="wait until the motion ends (timeout s, 0 = none)", args="[T]", read=True, timeout=600.0)
         v.add("tool", lambda *x: self._ok(self.set_tool(x)), help="tool frame after HN", args=pose)
-        v.add("get", self.get, help="get cptd|cpts|cpcp|cpwp|cpf", args="KEY")
+        v.add("get", self.get, help="get cptd|cpts|cpcp|cpwp|cpf", args="KEY", read=True)
         v.add("set", lambda key, value: self._ok(self.set(key, value)), help="set a parameter", args="KEY VALUE")
-        v.add("get prms", lambda: [[k, val] for k, val in self.params.items()], help="all parameters")
+        v.add("get prms", lambda: [[k, val] for k, val in self.params.items()], help="all parameters", read=True)
         v.add("set prms", self._set_prms, help="set several parameters", args="((KEY VALUE) …)")
         self.node.serve(self.key, self.vocabulary)
 
@@ -209,6 +209,9 @@ class CartesianControl:
                 self.state = IDLE
             return self.state == MOVJ
         return self.state != IDLE
+
+    def status(self) -> dict[str, Any]:
+        return {"state": self.state, "params": dict(self.params), "tool": matrix_to_pose(self._tool).tolist()}
 
     def wait(self, timeout: float = 0.0) -> str:
         deadline = time.monotonic() + float(timeout) if timeout else None

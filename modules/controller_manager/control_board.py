@@ -27,13 +27,12 @@ from typing import Any
 
 import numpy as np
 
-from modules.controller_manager.backends.base import Backend, BackendError, JointReading, Mode
-from shared.bus import Node, RpcError, Vocabulary, join, messages as msg
+from modules.controller_manager.backends.base import Backend, BackendError, JointReading
+from shared.bus import Node, RpcError, Vocabulary, join
+from shared.contracts import keys
+from shared.contracts.board import FORCE_IDLE, JointCommand, JointState, Mode
 
 log = logging.getLogger(__name__)
-
-FORCE_IDLE = "fidl"     # YARP's VOCAB_CM_FORCE_IDLE, TEO's way out of a drive fault
-
 
 class Controller(ABC):
     """A controller loaded on top of a part (gravity or friction compensation, …)."""
@@ -54,7 +53,7 @@ class ControlBoard:
         self.joints = backend.joints
         self.dof = backend.dof
         self.names = [j.name for j in self.joints]
-        self.base_key = join(prefix, part)
+        self.prefix, self.base_key = prefix, join(prefix, part)   # base_key names the board in messages
         self.watchdog, self.done_tolerance = watchdog, done_tolerance
         self.controllers: list[Controller] = []
         self.rejected = 0              # stream commands refused
@@ -62,10 +61,10 @@ class ControlBoard:
         self._lock = threading.RLock()
         self._stream_joints: set[int] = set()
         self._last_stream = 0.0
-        self._inbox: deque[tuple[float, msg.JointCommand]] = deque(maxlen=64)
+        self._inbox: deque[tuple[float, JointCommand]] = deque(maxlen=64)
         self._last_update = time.monotonic()
         self._warned: dict[str, float] = {}
-        self.vocabulary = Vocabulary()
+        self.vocabulary = Vocabulary(status=self.status)
 
     # -- life --------------------------------------------------------------------------------
     def open(self) -> None:
@@ -77,11 +76,11 @@ class ControlBoard:
         self.posd_setpoint = reading.position.copy()
         self.torque_ref = np.zeros(self.dof)
         self.reading = reading
-        self._state = self.node.publisher(join(self.base_key, "state"), msg.JointState)
-        self._commands = self.node.subscriber(join(self.base_key, "command"), msg.JointCommand,
+        self._state = self.node.publisher(keys.part_state(self.prefix, self.part), JointState)
+        self._commands = self.node.subscriber(keys.part_command(self.prefix, self.part), JointCommand,
                                               depth=16, on_message=self._on_command, latched=False)
         self._fill_vocabulary()
-        self.node.serve(join(self.base_key, "rpc"), self.vocabulary)
+        self.node.serve(keys.part_rpc(self.prefix, self.part), self.vocabulary)
 
     def close(self) -> None:
         with self._lock:
@@ -120,7 +119,7 @@ class ControlBoard:
             except BackendError as exc:
                 self._warn("update", f"{self.base_key}: {exc}")
                 return
-            self._state.put(msg.JointState(names=self.names, position=reading.position,
+            self._state.put(JointState(names=self.names, position=reading.position,
                                            velocity=reading.velocity, torque=reading.torque,
                                            mode=[m.value for m in self.modes], stamp=reading.stamp))
 
@@ -197,7 +196,7 @@ class ControlBoard:
             except BackendError as exc:
                 raise RpcError(f"{self.base_key}: {exc}") from None
 
-    def _on_command(self, cmd: msg.JointCommand) -> None:
+    def _on_command(self, cmd: JointCommand) -> None:
         """Zenoh's thread must not block: commands wait for the next control period."""
         self._inbox.append((time.monotonic(), cmd))
 
@@ -270,14 +269,14 @@ class ControlBoard:
             return lambda values: self._ok(self.command(mode, values))
 
         encs = lambda: self.backend.read().position.tolist()          # noqa: E731
-        v.add("get axes", lambda: self.dof, help="number of joints")
-        v.add("get encs", encs, help="joint positions (deg)")
-        v.add("get enc", per_joint(encs), help="joint J position (deg)", args="J")
-        v.add("get encvs", lambda: self.backend.read().velocity.tolist(), help="joint velocities (deg/s)")
-        v.add("get trqs", lambda: self.backend.read().torque.tolist(), help="joint torques (N·m)")
-        v.add("get trq", per_joint(lambda: self.backend.read().torque.tolist()), help="joint J torque (N·m)", args="J")
-        v.add("get icmd cmds", lambda: [m.value for m in self.modes], help="control modes of all joints")
-        v.add("get icmd cmod", per_joint(lambda: [m.value for m in self.modes]), help="control mode of J", args="J")
+        v.add("get axes", lambda: self.dof, help="number of joints", read=True)
+        v.add("get encs", encs, help="joint positions (deg)", read=True)
+        v.add("get enc", per_joint(encs), help="joint J position (deg)", args="J", read=True)
+        v.add("get encvs", lambda: self.backend.read().velocity.tolist(), help="joint velocities (deg/s)", read=True)
+        v.add("get trqs", lambda: self.backend.read().torque.tolist(), help="joint torques (N·m)", read=True)
+        v.add("get trq", per_joint(lambda: self.backend.read().torque.tolist()), help="joint J torque (N·m)", args="J", read=True)
+        v.add("get icmd cmds", lambda: [m.value for m in self.modes], help="control modes of all joints", read=True)
+        v.add("get icmd cmod", per_joint(lambda: [m.value for m in self.modes]), help="control mode of J", args="J", read=True)
         v.add("set icmd cmod", lambda j, mode: self._ok(self.set_mode(j, str(mode))),
               help="set icmd cmod J pos|vel|posd|torq|idl|fidl (fidl resets a drive fault)", args="J MODE")
         v.add("set icmd cmds", self._set_modes, help="one mode per joint", args="(M0 M1 …)")
@@ -291,7 +290,7 @@ class ControlBoard:
         v.add("set vmos", set_all(Mode.VEL), help="velocity move for all joints (deg/s)", args=all_)
         v.add("set torq ref", set_one(Mode.TORQ), help="torque reference J V (N·m, torq mode)", args=one)
         v.add("set torq refs", set_all(Mode.TORQ), help="torque references for all joints (N·m)", args=all_)
-        v.add("get torq refs", lambda: self.torque_ref.tolist(), help="torque references (N·m)")
+        v.add("get torq refs", lambda: self.torque_ref.tolist(), help="torque references (N·m)", read=True)
         v.add("set vel", lambda j, s: self._ok(self._ref(self.backend.set_ref_speed, j, s, "ref speed")),
               help="reference speed of J for pos moves (deg/s)", args=one)
         v.add("set vels", lambda values: self._ok(self._refs(self.backend.set_ref_speed, values, "ref speed")),
@@ -300,16 +299,16 @@ class ControlBoard:
               help="reference acceleration of J (deg/s²)", args=one)
         v.add("set accs", lambda values: self._ok(self._refs(self.backend.set_ref_acceleration, values, "ref acceleration")),
               help="reference accelerations (deg/s²)", args=all_)
-        v.add("get done", lambda j: self.motion_done(self._joints([j])[0]), help="pos move of J finished?", args="J")
-        v.add("get dons", lambda: all(self.motion_done(j) for j in range(self.dof)), help="all pos moves finished?")
+        v.add("get done", lambda j: self.motion_done(self._joints([j])[0]), help="pos move of J finished?", args="J", read=True)
+        v.add("get dons", lambda: all(self.motion_done(j) for j in range(self.dof)), help="all pos moves finished?", read=True)
         v.add("set stop", lambda j: self._ok(self.stop([j])), help="stop joint J where it is", args="J")
         v.add("set stos", lambda: self._ok(self.stop()), help="stop all joints where they are")
         v.add("get llim", lambda j: [self.joints[self._joints([j])[0]].lower, self.joints[self._joints([j])[0]].upper],
-              help="soft position limits of J (deg)", args="J")
+              help="soft position limits of J (deg)", args="J", read=True)
         v.add("get vlim", lambda j: [0.0, self.joints[self._joints([j])[0]].max_velocity],
-              help="velocity limits of J (deg/s)", args="J")
-        v.add("get faults", lambda: {str(k): t for k, t in self.backend.faults().items()}, help="faulted joints")
-        v.add("get names", lambda: list(self.names), help="joint names")
+              help="velocity limits of J (deg/s)", args="J", read=True)
+        v.add("get faults", lambda: {str(k): t for k, t in self.backend.faults().items()}, help="faulted joints", read=True)
+        v.add("get names", lambda: list(self.names), help="joint names", read=True)
 
     @staticmethod
     def _ok(_: object = None) -> str:

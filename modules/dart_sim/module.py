@@ -2,8 +2,9 @@
 
 Keys: `<prefix>/hw/<part>/state` (JointState, every update) and `/setpoint` (JointCommand),
 `<prefix>/sim/rpc` (word RPC), `<prefix>/scene/state` (SceneState), `<prefix>/xtion/rgb|depth`
-(Image, from a camera thread), `<prefix>/rollout/<name>` and, unless `--worker`, `<prefix>/rollout`.
-The world advances in real time by whole 1 ms steps; a refused setpoint is counted per part.
+(Image, from a camera thread), `<prefix>/rollout` and `<prefix>/rollout/<name>` (rollouts on a
+snapshot of the live world; `rollout_worker` serves them without a live world). The world
+advances in real time by whole 1 ms steps; a refused setpoint is counted per part.
 """
 from __future__ import annotations
 
@@ -13,34 +14,23 @@ import threading
 import time
 from typing import Any
 
-import msgspec
 import numpy as np
 
-from shared.bus import RpcError, Vocabulary, message
-from shared.bus import messages as msg
+from shared.bus import RpcError, Vocabulary
 from shared.bus.node import BurstLog
+from shared.contracts import keys
+from shared.contracts.board import JointCommand, JointState
+from shared.contracts.camera import Image
+from shared.contracts.rollouts import RolloutReply, RolloutRequest
+from shared.contracts.sim import SceneState
 from shared.module import Module
 from shared.robot import load_robot
-
-from .camera import DepthCamera
-from .rollout import Rollout, RolloutReply, RolloutRequest, choose_kinematics
-from .scene import load_scene
-from .world import CommandError, SimWorld
+from shared.scene import load_scene
+from shared.sim.camera import DepthCamera
+from shared.sim.rollout import Rollout, choose_kinematics
+from shared.sim.world import CommandError, SimWorld
 
 MAX_CATCH_UP = 50          # steps per update at most: a stalled process slows down, never bursts
-
-
-@message("cgda.SceneState", 1)
-class SceneState(msgspec.Struct, kw_only=True):
-    """Paint wall state (squares in painting order, %) and object positions (m, root frame)."""
-    squares: int
-    order: list[int]
-    percent: float
-    objects: list[str]
-    positions: np.ndarray
-    held: dict[str, str]
-    time: float
-    stamp: float
 
 
 class DartSim(Module):
@@ -51,8 +41,6 @@ class DartSim(Module):
     @classmethod
     def add_arguments(cls, parser: argparse.ArgumentParser) -> None:
         parser.add_argument("--scene", default="paint_wall", help="scene name in apps/scenes or a path")
-        parser.add_argument("--worker", action="store_true",
-                            help="rollout worker only: no stepping, camera or hardware keys")
         parser.add_argument("--no-camera", action="store_true", help="do not render the Xtion")
 
     def configure(self, args: argparse.Namespace) -> None:
@@ -60,34 +48,30 @@ class DartSim(Module):
         scene = load_scene(args.scene)
         self.world = SimWorld(load_robot(scene.robot), scene)
         self.lock = threading.RLock()
-        self.running = not args.worker
+        self.running = True
         self.rejected = {p: 0 for p in self.world.parts}
         self._warn = BurstLog(self.log)
         self.rollout = Rollout(choose_kinematics(self.world.skel, self.world.robot))
-        self.node.serve_typed(self.key("rollout", args.name), RolloutRequest, self._rollout)
+        self.node.serve_typed(keys.rollout_worker(self.prefix, args.name), RolloutRequest, self._rollout)
+        self.node.serve_typed(keys.rollout(self.prefix), RolloutRequest, self._rollout)
         self._wall_t0 = self._sim_t0 = None
-        if args.worker:
-            return
-        self.node.serve_typed(self.key("rollout"), RolloutRequest, self._rollout)
-        self.states = {p: self.node.publisher(self.key("hw", p, "state"), msg.JointState) for p in self.world.parts}
-        self.setpoints = self.node.subscriber(self.key("hw", "*", "setpoint"), msg.JointCommand, depth=64,
+        self.states = {p: self.node.publisher(keys.hw_state(self.prefix, p), JointState) for p in self.world.parts}
+        self.setpoints = self.node.subscriber(keys.hw_setpoint(self.prefix, "*"), JointCommand, depth=64,
                                               latched=False)
-        self.scene_pub = self.node.publisher(self.key("scene", "state"), SceneState)
+        self.scene_pub = self.node.publisher(keys.scene_state(self.prefix), SceneState)
         self.camera: DepthCamera | None = None
-        self.node.serve(self.key("sim", "rpc"), self._vocabulary())
+        self.node.serve(keys.sim_rpc(self.prefix), self._vocabulary())
         self._camera_stop = threading.Event()
         self.frames = 0
         if not args.no_camera:
-            self.rgb_pub = self.node.publisher(self.key("xtion", "rgb"), msg.Image)
-            self.depth_pub = self.node.publisher(self.key("xtion", "depth"), msg.Image)
+            self.rgb_pub = self.node.publisher(keys.camera(self.prefix, "rgb"), Image)
+            self.depth_pub = self.node.publisher(keys.camera(self.prefix, "depth"), Image)
             self.camera = DepthCamera(scene.camera, self.world.camera_mount())
             self._camera = threading.Thread(target=self._camera_loop, name="xtion", daemon=True)
             self._camera.start()
 
     # -- periodic ------------------------------------------------------------------------------
     def update(self) -> None:
-        if self.args.worker:
-            return
         while (item := self.setpoints.next(timeout=0)) is not None:
             part = item.key.split("/")[-2]
             try:
@@ -109,7 +93,7 @@ class DartSim(Module):
             stamp = time.time()
             for part, pub in self.states.items():
                 pos, vel, tau, modes = self.world.joint_state(part)
-                pub.put(msg.JointState(names=list(self.world.part(part).part.joint_names), position=pos,
+                pub.put(JointState(names=list(self.world.part(part).part.joint_names), position=pos,
                                        velocity=vel, torque=tau, mode=modes, stamp=stamp))
             if self.updates % 10 == 0:
                 self.scene_pub.put(self._scene_state())
@@ -123,8 +107,8 @@ class DartSim(Module):
             rgb, depth = self.camera.render(prims)
             stamp = time.time()
             h, w = depth.shape
-            self.rgb_pub.put(msg.Image(width=w, height=h, encoding="rgb8", data=rgb, stamp=stamp, frame="xtion"))
-            self.depth_pub.put(msg.Image(width=w, height=h, encoding="mono16", data=depth, stamp=stamp,
+            self.rgb_pub.put(Image(width=w, height=h, encoding="rgb8", data=rgb, stamp=stamp, frame="xtion"))
+            self.depth_pub.put(Image(width=w, height=h, encoding="mono16", data=depth, stamp=stamp,
                                          frame="xtion"))
             self.frames += 1
             next_t += period
@@ -134,7 +118,7 @@ class DartSim(Module):
 
     # -- RPC -----------------------------------------------------------------------------------
     def _vocabulary(self) -> Vocabulary:
-        v = Vocabulary()
+        v = Vocabulary(status=self.status)
         v.add("reset", self._locked(self.world.reset), help="robot to zero, objects and wall as in the scene")
         v.add("pause", lambda: self._run(False), help="stop the clock")
         v.add("run", lambda: self._run(True), help="run in real time")
@@ -142,12 +126,13 @@ class DartSim(Module):
         v.add("set pose", self._set_pose, args="OBJ X Y Z [ROLL PITCH YAW]",
               help="move object OBJ to x y z (m, root frame), turned to roll pitch yaw (deg, fixed axes x y z) "
                    "or keeping its orientation")
-        v.add("get pose", self._get_pose, help="object position (m) and roll pitch yaw (deg)", args="OBJ")
+        v.add("get pose", self._get_pose, help="object position (m) and roll pitch yaw (deg)", args="OBJ", read=True)
         v.add("attach", lambda o, p: self._locked(self.world.attach)(str(o), str(p)),
               help="put object OBJ in the hand of PART", args="OBJ PART")
         v.add("detach", lambda o: self._locked(self.world.detach)(str(o)), help="release object OBJ", args="OBJ")
-        v.add("scene", self._scene_words, help="painted squares, order, %, object positions")
-        v.add("camera", self._camera_pose, help="root ← optical frame of the Xtion (4×4, m): a tracker's extrinsics")
+        v.add("scene", lambda: self._scene_state().words(), help="painted squares, order, %, object positions", read=True)
+        v.add("camera", self._camera_pose, help="root ← optical frame of the Xtion (4×4, m): a tracker's extrinsics",
+              read=True)
         return v
 
     def _camera_pose(self) -> list[list[float]]:
@@ -199,11 +184,6 @@ class DartSim(Module):
                               positions=np.array([self.world.pose(n) for n in names]).reshape(-1, 3),
                               held=dict(self.world.held), time=self.world.time, stamp=time.time())
 
-    def _scene_words(self) -> dict[str, Any]:
-        s = self._scene_state()
-        return {"squares": s.squares, "order": s.order, "percent": s.percent, "held": s.held,
-                "objects": {n: p.tolist() for n, p in zip(s.objects, s.positions)}, "time": s.time}
-
     def _rollout(self, request: RolloutRequest) -> RolloutReply:
         with self.lock:
             snap = self.world.snapshot()
@@ -213,11 +193,10 @@ class DartSim(Module):
 
     def status(self) -> dict[str, Any]:
         return {"time": self.world.time, "running": self.running, "rejected": dict(self.rejected),
-                "frames": getattr(self, "frames", 0)}
+                "frames": self.frames}
 
     def interrupt(self) -> None:
-        if hasattr(self, "_camera_stop"):
-            self._camera_stop.set()
+        self._camera_stop.set()
 
     def close(self) -> None:
         if hasattr(self, "_camera"):

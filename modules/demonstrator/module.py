@@ -14,6 +14,8 @@ from typing import Any, Iterator
 import numpy as np
 
 from shared.bus import RpcError, validate_chunk
+from shared.contracts import keys
+from shared.contracts.sim import SimClient
 from shared.module import Module
 
 from .actions import ACTIONS, RATE, Demonstration, demonstration
@@ -38,12 +40,12 @@ class Demonstrator(Module):
     def configure(self, args: argparse.Namespace) -> None:
         if not 0 <= args.bad <= args.count or args.count < 1:
             raise ValueError(f"--count {args.count} must be ≥ 1 and --bad {args.bad} within 0..count")
-        self.sim = self.node.client(args.sim or self.key("sim", "rpc"), timeout=5.0)
-        self.recorder = self.node.client(f"{validate_chunk(args.recorder, 'recorder name')}/rpc", timeout=5.0)
+        self.sim = SimClient(self.node, args.sim or keys.sim_rpc(self.prefix))
+        self.recorder = self.node.client(keys.module_rpc(validate_chunk(args.recorder, "recorder name")), timeout=5.0)
         self.rng = np.random.default_rng(args.seed)
         self.recorded: list[dict[str, Any]] = []
         self.exit_code = 0
-        self.sim.call("scene")              # both must answer before anything moves
+        self.sim.scene()                    # both must answer before anything moves
         self.recorder.call("status")
         self._script = self._run()
 
@@ -72,7 +74,7 @@ class Demonstrator(Module):
     def _pose(self, demo: Demonstration, k: int) -> None:
         for obj, path in demo.paths.items():
             turn = demo.rpy[obj][k] if obj in demo.rpy else ()
-            self.sim.call("set", "pose", obj, *map(float, path[k]), *map(float, turn))
+            self.sim.set_pose(obj, path[k], turn)
 
     def update(self) -> None:
         try:

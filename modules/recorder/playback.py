@@ -19,7 +19,8 @@ from typing import Any
 import numpy as np
 
 from shared.bus import join
-from shared.bus import messages as msg
+from shared.contracts.board import JointState
+from shared.contracts.tracker import Features
 from shared.cgda.data import DataError, YarpLog, read_yarp_log
 from shared.module import Module
 
@@ -40,11 +41,11 @@ class Stream:
     def values(self) -> np.ndarray:
         return self.log.values
 
-    def message(self, i: int) -> msg.Features | msg.JointState:
+    def message(self, i: int) -> Features | JointState:
         names = [f.name for f in self.log.features]
         if self.schema == "cgda.JointState/1":
-            return msg.JointState(names=names, position=self.values[i], stamp=float(self.t[i]))
-        return msg.Features(object=self.object, names=names, values=self.values[i],
+            return JointState(names=names, position=self.values[i], stamp=float(self.t[i]))
+        return Features(object=self.object, names=names, values=self.values[i],
                             units=[f.unit for f in self.log.features], stamp=float(self.t[i]))
 
 
@@ -123,7 +124,7 @@ class Player(Module):
         self.schedule = Schedule(self.streams, args.speed)
         self.pubs = []
         for s in self.streams:
-            cls = msg.JointState if s.schema == "cgda.JointState/1" else msg.Features
+            cls = JointState if s.schema == "cgda.JointState/1" else Features
             self.pubs.append(self.node.publisher(join(args.key_prefix, s.key), cls, latched=False))
         self.sent = [0] * len(self.streams)
         self.loops = 0

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import functools
 import graphlib
+import importlib.util
 import re
 import shutil
 import sys
@@ -18,7 +19,6 @@ from typing import Annotated, Any, Literal
 from pydantic import AfterValidator, BaseModel, ConfigDict, Field, NonNegativeInt, PositiveFloat, model_validator
 from pydantic_core import ErrorDetails
 
-import modules
 from shared.bus import validate_chunk, validate_key
 from shared.bus.settings import DEFAULT_ROUTER
 from shared.yamlfile import YamlFileError, describe, problem, read_yaml, validate
@@ -229,7 +229,7 @@ def _check_graph(app: App, where: Where) -> list[str]:
 
 def _check_programs(app: App, where: Where) -> list[str]:
     problems = []
-    root = Path(modules.__file__).parent
+    root = Path(importlib.util.find_spec("modules").origin).parent
     for i, m in enumerate(app.modules):
         if m.module is not None and not (root.joinpath(*m.module.split(".")) / "__main__.py").is_file():
             problems.append(where(("modules", i, "module"),

@@ -5,12 +5,11 @@ import json
 import os
 import shutil
 import time
+from dataclasses import replace
 from pathlib import Path
 from typing import Optional
 
 import typer
-
-from shared.bus.settings import DEFAULT_ROUTER
 
 
 def run(
@@ -53,23 +52,27 @@ def run(
 
 
 def ls(
-    connect: str = typer.Option(DEFAULT_ROUTER, envvar="CGDA_CONNECT", help="endpoint of the running system"),
-    namespace: Optional[str] = typer.Option(None, envvar="CGDA_NAMESPACE", help="Zenoh namespace of the app"),
+    connect: Optional[str] = typer.Option(
+        None, help="endpoint of the running system (env CGDA_CONNECT; default tcp/127.0.0.1:7447)",
+        show_default=False),
+    namespace: Optional[str] = typer.Option(None, help="Zenoh namespace of the app (env CGDA_NAMESPACE)",
+                                            show_default=False),
+    config: Optional[Path] = typer.Option(None, help="Zenoh config file: TLS, user/password, ACL "
+                                                     "(env CGDA_ZENOH_CONFIG)", show_default=False),
     as_json: bool = typer.Option(False, "--json", help="print JSON instead of a table"),
     timeout: float = typer.Option(2.0, help="seconds to wait for the connection and the answers"),
 ) -> None:
     """List live modules and the keys each publishes, subscribes to and serves."""
     from shared.bus import BusSettings, Node
-    from shared.bus.settings import split_endpoints
 
-    settings = BusSettings(mode="client", connect=tuple(split_endpoints(connect)), listen=(),
-                           namespace=namespace, connect_timeout=timeout)
+    settings = replace(BusSettings.from_flags(connect=connect, namespace=namespace, config=config),
+                       mode="client", listen=(), connect_timeout=timeout)
     try:
         with Node(f"ls-{os.getpid()}", settings, presence=False) as node:
             found = node.live_modules(timeout=timeout)
     except ConnectionError:
-        typer.echo(f"nothing answers on {connect}{f' (namespace {namespace})' if namespace else ''} "
-                   f"within {timeout:g} s: is `cgda run` running there?", err=True)
+        where = ",".join(settings.connect) + (f" (namespace {settings.namespace})" if settings.namespace else "")
+        typer.echo(f"nothing answers on {where} within {timeout:g} s: is `cgda run` running there?", err=True)
         raise typer.Exit(1) from None
     if as_json:
         typer.echo(json.dumps(found, indent=2, sort_keys=True))
@@ -84,9 +87,3 @@ def ls(
         for i, (kind, key) in enumerate(rows or [("", "")]):
             table.add_row(*(first if i == 0 else ("", "", "")), kind, key)
     Console().print(table if found else "no live modules")
-
-
-def register(app: typer.Typer) -> None:
-    """Adds `run` and `ls` to the `cgda` app."""
-    app.command("run")(run)
-    app.command("ls")(ls)

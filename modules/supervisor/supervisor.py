@@ -289,9 +289,7 @@ class Supervisor:
 
     # -- RPC -----------------------------------------------------------------------------------------
     def _vocabulary(self) -> Vocabulary:
-        v = Vocabulary()
-        v.add("help", v.help, help="this list")
-        v.add("status", self.status, help="app, endpoint and every module's state, pid, restarts")
+        v = Vocabulary(status=self.status)     # the app, its endpoint, every module's state, pid, restarts
         v.add("restart", self._request_restart, help="stop and start one module", args="ID")
         v.add("stop", self._request_stop, help="stop the whole app in reverse order")
         return v

@@ -8,7 +8,10 @@ Anything a receiver cannot trust raises `DecodeError` naming the key and the rea
 """
 from __future__ import annotations
 
+import enum
 import time
+import types
+import typing
 from dataclasses import dataclass
 from typing import Any, Callable, TypeVar
 
@@ -59,6 +62,51 @@ def encoding_of(cls: type) -> str:
 
 def registered() -> dict[str, type[msgspec.Struct]]:
     return dict(_REGISTRY)
+
+
+def unit(symbol: str, what: str = "") -> msgspec.Meta:
+    """A field's unit, for `cgda schema show`: `position: Annotated[np.ndarray, unit("deg")]`."""
+    return msgspec.Meta(description=what or None, extra={"unit": symbol})
+
+
+@dataclass(frozen=True)
+class FieldDoc:
+    """One field of a schema as `cgda schema show` prints it."""
+    name: str
+    type: str
+    unit: str
+    default: str            # "" when the field is required
+    what: str
+
+
+def describe(cls: type[msgspec.Struct]) -> list[FieldDoc]:
+    """The fields of a registered message with their types, units and defaults."""
+    hints = typing.get_type_hints(cls, include_extras=True)
+    docs = []
+    for f in msgspec.structs.fields(cls):
+        hint, meta = hints[f.name], None
+        if typing.get_origin(hint) is typing.Annotated:
+            hint, *extras = typing.get_args(hint)
+            meta = next((m for m in extras if isinstance(m, msgspec.Meta)), None)
+        default = "" if f.required else repr(f.default if f.default is not msgspec.NODEFAULT
+                                             else f.default_factory())
+        docs.append(FieldDoc(f.name, _type_name(hint), (meta.extra or {}).get("unit", "") if meta else "",
+                             default, (meta.description or "") if meta else ""))
+    return docs
+
+
+def _type_name(hint: Any) -> str:
+    if hint is np.ndarray:
+        return "array"
+    if isinstance(hint, type) and issubclass(hint, enum.Enum):
+        return "|".join(str(m.value) for m in hint)
+    if isinstance(hint, type):
+        return hint.__name__
+    args = typing.get_args(hint)
+    if typing.get_origin(hint) in (typing.Union, types.UnionType):
+        return " | ".join("nil" if a is type(None) else _type_name(a) for a in args)
+    name = getattr(typing.get_origin(hint), "__name__", str(hint))
+    return f"{name}[{', '.join(_type_name(a) for a in args)}]" if args else name
 
 
 def _enc_hook(obj: Any) -> Any:

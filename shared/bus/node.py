@@ -266,8 +266,9 @@ class Node:
 
         def handle(query: zenoh.Query) -> None:
             try:
-                words = self._request_words(key, query)
-                reply = RpcReply(ok=True, value=codec.plain(vocabulary.dispatch(words)))
+                payload = query.payload.to_bytes() if query.payload is not None else b""
+                words = self._request_words(key, payload, query.encoding)
+                reply = RpcReply(ok=True, value=codec.plain(vocabulary.dispatch(words, len(payload))))
             except DecodeError as exc:
                 warn(f"bad request on {exc}")
                 reply = RpcReply(ok=False, error=str(exc))
@@ -281,9 +282,8 @@ class Node:
         self._serve_raw(key, handle)
 
     @staticmethod
-    def _request_words(key: str, query: zenoh.Query) -> list[Any]:
-        payload = query.payload.to_bytes() if query.payload is not None else b""
-        encoding = str(query.encoding) if query.encoding is not None else ""
+    def _request_words(key: str, payload: bytes, encoding: zenoh.Encoding | None) -> list[Any]:
+        encoding = str(encoding) if encoding is not None else ""
         if encoding.startswith(_TEXT_ENCODINGS):
             return parse_words(payload.decode("utf-8", "replace"))
         return decode(payload, RpcRequest, where=key).words

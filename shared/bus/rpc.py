@@ -1,10 +1,21 @@
 """Word vocabularies: the `respond()` of a YARP module, declared as data so `help` and the
-console's completion come from the same table that dispatches."""
+console's completion come from the same table that dispatches.
+
+Each command is declared once with what it is (`Vocabulary.add`): read-only or commanding (what
+an access policy grants viewers and operators), how long it may take before a client gives up
+(long-running commands such as `wait` declare their own timeout), and the largest request it
+takes. `help` replies every declaration, so a client can tell all of this without a guess.
+"""
 from __future__ import annotations
 
 import inspect
 from dataclasses import dataclass
-from typing import Any, Callable
+from typing import Any, Callable, Literal
+
+DEFAULT_TIMEOUT = 2.0
+"""Seconds a client waits for an ordinary command's reply."""
+MAX_REQUEST_BYTES = 64 * 1024
+"""The largest request an ordinary command takes; a command taking more declares it."""
 
 
 class RpcError(RuntimeError):
@@ -15,17 +26,27 @@ class NoAnswer(RpcError):
     """Nobody serves the key, or nobody answered in time: worth retrying elsewhere, unlike a refusal."""
 
 
+Access = Literal["read", "command"]
+
+
 @dataclass(frozen=True)
 class Command:
+    """One declared command: its words, handler and what it is."""
     words: tuple[str, ...]
     handler: Callable[..., Any]
     help: str
     args: str
-    fewest: int        # positional arguments the handler needs …
-    most: float        # … and takes (inf with *args); read once, as binding per call cost 3–8 µs
+    access: Access      # read: changes nothing (viewers may); command: moves, changes or stops something
+    timeout: float      # seconds a client should wait for the reply
+    max_bytes: int      # the largest request, in bytes, it takes
+    fewest: int         # positional arguments the handler needs …
+    most: float         # … and takes (inf with *args); read once, as binding per call cost 3–8 µs
 
     def usage(self) -> str:
         return " ".join(self.words + ((self.args,) if self.args else ()))
+
+    def declaration(self) -> dict[str, Any]:
+        return {"access": self.access, "timeout": self.timeout, "max_bytes": self.max_bytes}
 
 
 def _arity(words: str, handler: Callable[..., Any]) -> tuple[int, float]:
@@ -43,38 +64,53 @@ def _arity(words: str, handler: Callable[..., Any]) -> tuple[int, float]:
 
 
 class Vocabulary:
-    """Maps leading words (`get encs`, `set pos`) to handlers; the longest match wins."""
+    """Maps leading words (`get encs`, `set pos`) to handlers; the longest match wins.
 
-    def __init__(self) -> None:
+    Every vocabulary answers `help` and `status` (from `status`), so every RPC server does.
+    """
+
+    def __init__(self, status: Callable[[], dict[str, Any]]) -> None:
         self._commands: dict[tuple[str, ...], Command] = {}
         self._longest = 0
+        self.add("help", self.help, help="every command: [usage, description, {access, timeout, max_bytes}]",
+                 read=True)
+        self.add("status", status, help="state and counters", read=True)
 
-    def add(self, words: str, handler: Callable[..., Any], help: str = "", args: str = "") -> None:
+    def add(self, words: str, handler: Callable[..., Any], help: str = "", args: str = "", *,
+            read: bool = False, timeout: float = DEFAULT_TIMEOUT, max_bytes: int = MAX_REQUEST_BYTES) -> None:
+        """Declares a command: `read` when it changes nothing; `timeout` for one that takes long."""
         key = tuple(words.split())
         if not key or key in self._commands:
             raise ValueError(f"command {words!r} is empty or declared twice")
-        self._commands[key] = Command(key, handler, help, args, *_arity(words, handler))
+        if not timeout > 0 or max_bytes < 1:
+            raise ValueError(f"command {words!r}: timeout and max_bytes must be positive")
+        self._commands[key] = Command(key, handler, help, args, "read" if read else "command", float(timeout),
+                                      int(max_bytes), *_arity(words, handler))
         self._longest = max(self._longest, len(key))
 
     def commands(self) -> list[Command]:
         return sorted(self._commands.values(), key=lambda c: c.words)
 
-    def help(self) -> list[list[str]]:
-        """[[usage, help], …]: what `help` replies and the console completes from."""
-        return [[c.usage(), c.help] for c in self.commands()]
+    def help(self) -> list[list[Any]]:
+        """[[usage, help, declaration], …]: what `help` replies and the console completes from."""
+        return [[c.usage(), c.help, c.declaration()] for c in self.commands()]
 
-    def dispatch(self, words: list[Any]) -> Any:
+    def find(self, words: list[Any]) -> tuple[Command, list[Any]]:
+        """The command the words name and its arguments."""
         if not words:
             raise RpcError("empty command; try 'help'")
         head = [str(w) for w in words[:self._longest]]
         for n in range(len(head), 0, -1):
             cmd = self._commands.get(tuple(head[:n]))
             if cmd is not None:
-                return self._call(cmd, words[n:])
+                return cmd, words[n:]
         raise RpcError(f"unknown command {' '.join(head[:2])!r}; try 'help'")
 
-    @staticmethod
-    def _call(cmd: Command, args: list[Any]) -> Any:
+    def dispatch(self, words: list[Any], size: int = 0) -> Any:
+        """Runs the command the words name; `size` is the request's bytes, checked against its limit."""
+        cmd, args = self.find(words)
+        if size > cmd.max_bytes:
+            raise RpcError(f"{cmd.usage()}: a request of {size} bytes exceeds its {cmd.max_bytes}-byte limit")
         if not cmd.fewest <= len(args) <= cmd.most:
             raise RpcError(f"usage: {cmd.usage()}")
         return cmd.handler(*args)

@@ -47,6 +47,27 @@ class BusSettings:
             s = replace(s, prefix=env["CGDA_PREFIX"])
         return s
 
+    @classmethod
+    def from_flags(cls, connect: str | None = None, listen: str | None = None, namespace: str | None = None,
+                   config: Path | str | None = None, prefix: str | None = None,
+                   env: os._Environ[str] | dict[str, str] = os.environ) -> "BusSettings":
+        """The environment (`from_env`) overridden by each flag given: what every module and tool opens.
+
+        `connect` and `listen` are comma-separated endpoints, as on the command line.
+        """
+        s = cls.from_env(env)
+        if connect is not None:
+            s = replace(s, connect=tuple(split_endpoints(connect)))
+        if listen is not None:
+            s = replace(s, listen=tuple(split_endpoints(listen)))
+        if namespace is not None:
+            s = replace(s, namespace=namespace)
+        if config is not None:
+            s = replace(s, config_file=Path(config))
+        if prefix is not None:
+            s = replace(s, prefix=validate_chunk(prefix, "prefix"))
+        return s
+
     def to_env(self) -> dict[str, str]:
         """The variables that make a child process open a session joined to this one's network."""
         env = {"CGDA_CONNECT": ",".join(self.connect), "CGDA_PREFIX": self.prefix,

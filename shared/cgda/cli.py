@@ -124,130 +124,128 @@ def _plot_selection(directory: Path, demos, demo_sel, feat_sel) -> None:
                       "Feature selection")
 
 
-def register(app: typer.Typer) -> None:
-    """Adds `select`, `learn` and `recognize` to `app`."""
+def select_cmd(
+    files: Annotated[list[Path], _FILES],
+    format: Annotated[Format, _FORMAT] = "auto",
+    columns: Annotated[Optional[str], _COLUMNS] = None,
+    limit: Annotated[Optional[list[str]], _LIMIT] = None,
+    alpha: Annotated[float, typer.Option(help="Filter threshold: z > alpha is "
+                                              "discarded (k for --filter mad).")] = 0.5,
+    filter_: Annotated[Literal["zscore", "mad"], typer.Option(
+        "--filter", help="zscore (thesis) or median/MAD (robust alternative).")] = "zscore",
+    passes: Annotated[int, typer.Option(help="Filtering passes.", min=1)] = 1,
+    demo_normalization: Annotated[NormalizationName, typer.Option()] = "none",
+    feature_normalization: Annotated[NormalizationName, typer.Option(
+        help="Lab code: physical (with --limit).")] = "none",
+    reduction: Annotated[Literal["columns", "rows"], typer.Option(
+        help="Summing columns (per time step) or rows (per feature).")] = "columns",
+    dissimilarity: Annotated[Literal["dtw", "euclidean"], typer.Option()] = "dtw",
+    mapping: Annotated[Literal["sum", "total"], typer.Option(
+        help="total: divided by the grand total (lab code).")] = "sum",
+    json_: Annotated[bool, _JSON] = False,
+    plot: Annotated[Optional[Path], _PLOT] = None,
+) -> None:
+    """DMF: print demonstration and feature z-scores and what is kept."""
+    from .dmf import select
+    with _reported():
+        demos = _load(files, format, columns, limit)
+        demo_sel, feat_sel = _selectors(alpha, filter_, passes, demo_normalization,
+                                        feature_normalization, reduction, dissimilarity,
+                                        mapping)
+        select(demos, demo_sel, feat_sel)
+        if plot is not None:
+            _plot_selection(plot, demos, demo_sel, feat_sel)
+        if json_:
+            _emit(_selection_json(demos, demo_sel, feat_sel))
+        else:
+            _print_selection(demos, demo_sel, feat_sel)
 
-    @app.command("select")
-    def select_cmd(
-        files: Annotated[list[Path], _FILES],
-        format: Annotated[Format, _FORMAT] = "auto",
-        columns: Annotated[Optional[str], _COLUMNS] = None,
-        limit: Annotated[Optional[list[str]], _LIMIT] = None,
-        alpha: Annotated[float, typer.Option(help="Filter threshold: z > alpha is "
-                                                  "discarded (k for --filter mad).")] = 0.5,
-        filter_: Annotated[Literal["zscore", "mad"], typer.Option(
-            "--filter", help="zscore (thesis) or median/MAD (robust alternative).")] = "zscore",
-        passes: Annotated[int, typer.Option(help="Filtering passes.", min=1)] = 1,
-        demo_normalization: Annotated[NormalizationName, typer.Option()] = "none",
-        feature_normalization: Annotated[NormalizationName, typer.Option(
-            help="Lab code: physical (with --limit).")] = "none",
-        reduction: Annotated[Literal["columns", "rows"], typer.Option(
-            help="Summing columns (per time step) or rows (per feature).")] = "columns",
-        dissimilarity: Annotated[Literal["dtw", "euclidean"], typer.Option()] = "dtw",
-        mapping: Annotated[Literal["sum", "total"], typer.Option(
-            help="total: divided by the grand total (lab code).")] = "sum",
-        json_: Annotated[bool, _JSON] = False,
-        plot: Annotated[Optional[Path], _PLOT] = None,
-    ) -> None:
-        """DMF: print demonstration and feature z-scores and what is kept."""
-        from .dmf import select
-        with _reported():
-            demos = _load(files, format, columns, limit)
-            demo_sel, feat_sel = _selectors(alpha, filter_, passes, demo_normalization,
-                                            feature_normalization, reduction, dissimilarity,
-                                            mapping)
-            select(demos, demo_sel, feat_sel)
-            if plot is not None:
-                _plot_selection(plot, demos, demo_sel, feat_sel)
-            if json_:
-                _emit(_selection_json(demos, demo_sel, feat_sel))
-            else:
-                _print_selection(demos, demo_sel, feat_sel)
 
-    @app.command("learn")
-    def learn_cmd(
-        files: Annotated[list[Path], _FILES],
-        name: Annotated[str, typer.Option(help="Action name (file name in the library).")],
-        library: Annotated[Path, typer.Option(help="Action library directory.")],
-        format: Annotated[Format, _FORMAT] = "auto",
-        columns: Annotated[Optional[str], _COLUMNS] = None,
-        limit: Annotated[Optional[list[str]], _LIMIT] = None,
-        period: Annotated[float, typer.Option(help="Seconds of mean duration per "
-                                                   "interval.")] = 1.0,
-        interval_rule: Annotated[Literal["thesis", "lab"], typer.Option(
-            help="thesis: round(mean/period); lab: int(mean(ceil(d)))//period, "
-                 "half-open.")] = "thesis",
-        kernel: Annotated[Literal["linear", "thin_plate_spline", "cubic", "quintic",
-                                  "multiquadric", "inverse_multiquadric", "inverse_quadratic",
-                                  "gaussian"], typer.Option(help="RBF kernel.")] = "linear",
-        degree: Annotated[Optional[int], typer.Option(
-            help="RBF polynomial degree; -1 none (with multiquadric: the lab's scipy Rbf).")
-        ] = None,
-        no_select: Annotated[bool, typer.Option("--no-select", help="Skip DMF.")] = False,
-        alpha: Annotated[float, typer.Option(help="DMF threshold.")] = 0.5,
-        feature_normalization: Annotated[NormalizationName, typer.Option()] = "none",
-        json_: Annotated[bool, _JSON] = False,
-        plot: Annotated[Optional[Path], _PLOT] = None,
-    ) -> None:
-        """DMF then generalization; saves the action in the library."""
-        from .generalization import Generalizer, learn
-        from .library import ActionLibrary, to_json
-        with _reported():
-            demos = _load(files, format, columns, limit)
-            demo_sel, feat_sel = (None, None) if no_select else _selectors(
-                alpha, "zscore", 1, "none", feature_normalization, "columns", "dtw", "sum")
-            model, selection = learn(demos, name, demo_sel, feat_sel,
-                                     Generalizer(period, interval_rule, kernel, None, degree))
-            path = ActionLibrary(library).save(model)
-            if plot is not None:
-                from . import plots
-                _plot_selection(plot, demos, demo_sel, feat_sel)
-                plots.generalization(selection.selected, model, plot)
-            if json_:
-                _emit(to_json(model))
-            else:
-                p = model.provenance
-                typer.echo(f"{name}: {len(p.demonstrations)} demonstration(s) kept, "
-                           f"{len(p.discarded_demonstrations)} discarded; features "
-                           f"{', '.join(model.feature_names)}; {len(model.times)} interval "
-                           f"points; mean duration {model.mean_duration:.2f} s -> {path}")
 
-    @app.command("recognize")
-    def recognize_cmd(
-        files: Annotated[list[Path], typer.Argument(help="Query demonstration file(s).",
-                                                    show_default=False)],
-        library: Annotated[Path, typer.Option(help="Action library directory.")],
-        format: Annotated[Format, _FORMAT] = "auto",
-        columns: Annotated[Optional[str], _COLUMNS] = None,
-        metric: Annotated[Literal["dtw", "euclidean"], typer.Option(
-            help="dtw: eq. 5.5; euclidean: eq. 5.6.")] = "dtw",
-        json_: Annotated[bool, _JSON] = False,
-        plot: Annotated[Optional[Path], _PLOT] = None,
-    ) -> None:
-        """Rank the library's actions by cost against each query (cheapest first).
+def learn_cmd(
+    files: Annotated[list[Path], _FILES],
+    name: Annotated[str, typer.Option(help="Action name (file name in the library).")],
+    library: Annotated[Path, typer.Option(help="Action library directory.")],
+    format: Annotated[Format, _FORMAT] = "auto",
+    columns: Annotated[Optional[str], _COLUMNS] = None,
+    limit: Annotated[Optional[list[str]], _LIMIT] = None,
+    period: Annotated[float, typer.Option(help="Seconds of mean duration per "
+                                               "interval.")] = 1.0,
+    interval_rule: Annotated[Literal["thesis", "lab"], typer.Option(
+        help="thesis: round(mean/period); lab: int(mean(ceil(d)))//period, "
+             "half-open.")] = "thesis",
+    kernel: Annotated[Literal["linear", "thin_plate_spline", "cubic", "quintic",
+                              "multiquadric", "inverse_multiquadric", "inverse_quadratic",
+                              "gaussian"], typer.Option(help="RBF kernel.")] = "linear",
+    degree: Annotated[Optional[int], typer.Option(
+        help="RBF polynomial degree; -1 none (with multiquadric: the lab's scipy Rbf).")
+    ] = None,
+    no_select: Annotated[bool, typer.Option("--no-select", help="Skip DMF.")] = False,
+    alpha: Annotated[float, typer.Option(help="DMF threshold.")] = 0.5,
+    feature_normalization: Annotated[NormalizationName, typer.Option()] = "none",
+    json_: Annotated[bool, _JSON] = False,
+    plot: Annotated[Optional[Path], _PLOT] = None,
+) -> None:
+    """DMF then generalization; saves the action in the library."""
+    from .generalization import Generalizer, learn
+    from .library import ActionLibrary, to_json
+    with _reported():
+        demos = _load(files, format, columns, limit)
+        demo_sel, feat_sel = (None, None) if no_select else _selectors(
+            alpha, "zscore", 1, "none", feature_normalization, "columns", "dtw", "sum")
+        model, selection = learn(demos, name, demo_sel, feat_sel,
+                                 Generalizer(period, interval_rule, kernel, None, degree))
+        path = ActionLibrary(library).save(model)
+        if plot is not None:
+            from . import plots
+            _plot_selection(plot, demos, demo_sel, feat_sel)
+            plots.generalization(selection.selected, model, plot)
+        if json_:
+            _emit(to_json(model))
+        else:
+            p = model.provenance
+            typer.echo(f"{name}: {len(p.demonstrations)} demonstration(s) kept, "
+                       f"{len(p.discarded_demonstrations)} discarded; features "
+                       f"{', '.join(model.feature_names)}; {len(model.times)} interval "
+                       f"points; mean duration {model.mean_duration:.2f} s -> {path}")
 
-        With one query, --json prints {"ranking": [{"action", "cost"}, …]}; with several,
-        {"queries": [{"file", "ranking"}, …]}.
-        """
-        from .data import parse_columns, read_demonstration
-        from .library import ActionLibrary
-        from .recognition import cost_matrix
-        with _reported():
-            models = ActionLibrary(library).load_all()
-            queries = [read_demonstration(f, format, parse_columns(columns)) for f in files]
-            matrix = cost_matrix(queries, models, metric)
-            names = [m.name for m in models]
-            rankings = [[{"action": names[j], "cost": float(row[j])} for j in row.argsort()]
-                        for row in matrix]
-            if plot is not None:
-                from . import plots
-                plots.cost_matrix(matrix, [f.name for f in files], names,
-                                  plot / "recognition-costs.png", f"{metric} cost")
-            if json_:
-                _emit({"ranking": rankings[0]} if len(files) == 1 else
-                      {"queries": [{"file": str(f), "ranking": r}
-                                   for f, r in zip(files, rankings)]})
-                return
-            for f, ranking in zip(files, rankings):
-                typer.echo(f"{f}: " + ", ".join(f"{r['action']} {r['cost']:.4g}"
-                                                for r in ranking))
+
+
+def recognize_cmd(
+    files: Annotated[list[Path], typer.Argument(help="Query demonstration file(s).",
+                                                show_default=False)],
+    library: Annotated[Path, typer.Option(help="Action library directory.")],
+    format: Annotated[Format, _FORMAT] = "auto",
+    columns: Annotated[Optional[str], _COLUMNS] = None,
+    metric: Annotated[Literal["dtw", "euclidean"], typer.Option(
+        help="dtw: eq. 5.5; euclidean: eq. 5.6.")] = "dtw",
+    json_: Annotated[bool, _JSON] = False,
+    plot: Annotated[Optional[Path], _PLOT] = None,
+) -> None:
+    """Rank the library's actions by cost against each query (cheapest first).
+
+    With one query, --json prints {"ranking": [{"action", "cost"}, …]}; with several,
+    {"queries": [{"file", "ranking"}, …]}.
+    """
+    from .data import parse_columns, read_demonstration
+    from .library import ActionLibrary
+    from .recognition import cost_matrix
+    with _reported():
+        models = ActionLibrary(library).load_all()
+        queries = [read_demonstration(f, format, parse_columns(columns)) for f in files]
+        matrix = cost_matrix(queries, models, metric)
+        names = [m.name for m in models]
+        rankings = [[{"action": names[j], "cost": float(row[j])} for j in row.argsort()]
+                    for row in matrix]
+        if plot is not None:
+            from . import plots
+            plots.cost_matrix(matrix, [f.name for f in files], names,
+                              plot / "recognition-costs.png", f"{metric} cost")
+        if json_:
+            _emit({"ranking": rankings[0]} if len(files) == 1 else
+                  {"queries": [{"file": str(f), "ranking": r}
+                               for f, r in zip(files, rankings)]})
+            return
+        for f, ranking in zip(files, rankings):
+            typer.echo(f"{f}: " + ", ".join(f"{r['action']} {r['cost']:.4g}"
+                                            for r in ranking))

@@ -1,21 +1,26 @@
-"""Synthetic demonstrations with known ground truth (thesis 7.1 and 7.2).
+"""Synthetic demonstrations with known ground truth (thesis 7.1 and 7.2), as feature sets.
 
-`block_moving` stands in for the thesis's block-moving experiment, whose data is not
-public: a green block is pushed towards a red one; 13 features; the last demonstrations are
-wrong (the red block moves, the green one wanders). `actions` makes MOVE / ROTATE / CLEAN /
-PAINT repetitions with the features of Table 7.2. Both sample at the thesis's 25 Hz with
-sensor noise and, for the blocks, an occasional tracking glitch as in Fig. 7.2.
+The motions are the scripted ones (`shared.scripted`), the paths the demonstrator shows the
+camera; here they are measured as a tracker would, at the thesis's 25 Hz with sensor noise.
+`block_moving` stands in for the thesis's block-moving experiment, whose data is not public: the
+block task on a table at the thesis's place and scale, the green block pushed to the red one from
+sides all round it; 13 features; the last demonstrations are wrong (the red block moves, the green
+one wanders); one correct demonstration has a tracking glitch as in Fig. 7.2. `actions` measures
+MOVE / ROTATE / CLEAN / PAINT in the demos scene with the features of Table 7.2.
 """
 from __future__ import annotations
 
-from collections.abc import Callable
+import colorsys
 
 import numpy as np
 
+from shared import scripted
+from shared.scene import PaintWall, WallSpec
+
 from .data import Demonstration, DemonstrationSet, Feature
 
-__all__ = ["BLOCK_FEATURES", "BLOCK_LIMITS", "ACTION_FEATURES", "ACTIONS", "block_moving",
-           "actions", "block_features"]
+__all__ = ["BLOCK_FEATURES", "BLOCK_LIMITS", "THESIS_TABLE", "ACTION_FEATURES", "ACTIONS", "OBJECTS", "block_moving",
+           "actions", "block_features", "action_features"]
 
 RATE_HZ = 25.0  # the thesis's 40 ms feature loop
 
@@ -28,12 +33,8 @@ BLOCK_LIMITS: dict[str, tuple[float, float]] = {
 }
 BLOCK_FEATURES: tuple[Feature, ...] = tuple(Feature(n, "mm", lim) for n, lim in BLOCK_LIMITS.items())
 
-RED = np.array([1500.0, 100.0, -250.0])  # red block on the table, robot root frame (mm)
-
-
-def _min_jerk(s: np.ndarray) -> np.ndarray:
-    s = np.clip(s, 0.0, 1.0)
-    return s ** 3 * (10 - 15 * s + 6 * s ** 2)
+# The thesis's table, robot root frame: the red block 1.5 m ahead, the green one 35-45 cm away.
+THESIS_TABLE = scripted.Table(red=(1.5, 0.1, -0.25), reach=(0.35, 0.45), touch=0.07, sides=(0.0, 360.0))
 
 
 def block_features(red: np.ndarray, green: np.ndarray) -> np.ndarray:
@@ -44,36 +45,19 @@ def block_features(red: np.ndarray, green: np.ndarray) -> np.ndarray:
 
 def block_moving(n_correct: int = 8, n_wrong: int = 2, seed: int = 0,
                  noise_mm: float = 3.0) -> DemonstrationSet:
-    """`n_correct` pushes of the green block to the red one from different angles, then
-    `n_wrong` wrong demonstrations; durations 8-14 s. One correct demonstration has a
+    """`n_correct` pushes of the green block to the red one from sides evenly round it, then
+    `n_wrong` wrong demonstrations; about 9-13 s each. One correct demonstration has a
     single-sample glitch of the red centroid (a depth failure, Fig. 7.2)."""
     rng = np.random.default_rng(seed)
+    sides = np.linspace(0.0, 360.0, n_correct, endpoint=False) + rng.uniform(-11.5, 11.5, n_correct)
     demos = []
-    angles = np.linspace(0, 2 * np.pi, n_correct, endpoint=False) + rng.uniform(-0.2, 0.2,
-                                                                                n_correct)
     for k in range(n_correct + n_wrong):
-        duration = rng.uniform(8.0, 14.0)
-        t = np.arange(0.0, duration, 1.0 / RATE_HZ)
-        s = _min_jerk((t / duration - 0.1) / 0.8)  # still, push, still
-        red = np.tile(RED, (len(t), 1))
-        if k < n_correct:
-            direction = np.array([np.cos(angles[k]), np.sin(angles[k]), 0.0])
-            start = RED + rng.uniform(350, 450) * direction
-            end = RED + 70.0 * direction  # touching
-            green = start + s[:, None] * (end - start)
-        else:
-            push = rng.uniform(np.pi / 8, 3 * np.pi / 8)  # the red block is pushed ~400 mm
-            red = red + s[:, None] * rng.uniform(350, 450) * np.array([np.cos(push),
-                                                                       np.sin(push), 0.0])
-            freq, phase = rng.uniform(0.1, 0.4, 2), rng.uniform(0, 2 * np.pi, 2)
-            wander = 150.0 * np.sin(2 * np.pi * freq * t[:, None] + phase)  # aimless motion
-            green = RED + np.column_stack([rng.uniform(-450, 450, 2) + wander,
-                                           np.zeros(len(t))])
-        red = red + rng.normal(0.0, noise_mm, red.shape)
-        green = green + rng.normal(0.0, noise_mm, green.shape)
+        side = sides[k] if k < n_correct else None
+        d = scripted.blocks(rng, k >= n_correct, 11.0, THESIS_TABLE, side).resampled(RATE_HZ)
+        red, green = (1000.0 * d.paths[b] + rng.normal(0.0, noise_mm, (len(d.t), 3)) for b in ("red", "green"))
         if k == min(2, n_correct - 1):
-            red[len(t) // 2] += [0.0, 0.0, 180.0]
-        demos.append(Demonstration(t, block_features(red, green), BLOCK_FEATURES,
+            red[len(d.t) // 2] += [0.0, 0.0, 180.0]
+        demos.append(Demonstration(d.t, block_features(red, green), BLOCK_FEATURES,
                                    f"synthetic:block-moving/{k + 1}"))
     return DemonstrationSet(demos)
 
@@ -82,58 +66,51 @@ ACTION_FEATURES: tuple[Feature, ...] = (
     Feature("X", "mm"), Feature("Y", "mm"), Feature("Z", "mm"), Feature("area", "px"),
     Feature("H", ""), Feature("S", ""), Feature("V", ""), Feature("angle", "deg"),
 )
-_BASE = {"X": 600.0, "Y": 0.0, "Z": 100.0, "area": 4000.0, "H": 30.0, "S": 200.0, "V": 180.0,
-         "angle": 0.0}
-_NOISE = {"X": 1.5, "Y": 1.5, "Z": 1.5, "area": 10.0, "H": 0.5, "S": 1.0, "V": 1.0,
-          "angle": 0.5}
-Shape = Callable[[np.ndarray], dict[str, np.ndarray]]
+_NOISE = np.array([1.5, 1.5, 1.5, 10.0, 0.5, 1.0, 1.0, 0.5])   # per feature, as ACTION_FEATURES
+FOCAL_PX = 525.0                                                # the Xtion's fx = fy
+# The objects of the demos scene (modules/demonstrator/scenes/demos.yaml): colour (RGB) and the
+# area of the face they show the camera (m²): the marker a 3 cm sphere, the bar a 16 × 4 cm face.
+OBJECTS: dict[str, tuple[tuple[int, int, int], float]] = {"marker": ((255, 220, 0), np.pi * 0.03**2),
+                                                          "bar": ((40, 40, 255), 0.16 * 0.04)}
+ACTIONS = ("MOVE", "ROTATE", "CLEAN", "PAINT")
 
 
-def _move(s: np.ndarray) -> dict[str, np.ndarray]:
-    x = 600 + 300 * _min_jerk(s)  # pushed away from the camera: it looks smaller
-    return {"X": x, "area": 4000 * (600 / x) ** 2}
+def _painted(marker: np.ndarray, wall: WallSpec) -> tuple[np.ndarray, np.ndarray]:
+    """The paint the marker leaves on `wall`: its centroid (T, 3) and area (T,) in m²."""
+    paint = PaintWall(wall)
+    counts = np.rint(paint.paint_path(marker) / 100 * len(paint.centres)).astype(int)
+    centroid = np.array([paint.centres[paint.order[:c] if c else slice(None)].mean(axis=0) for c in counts])
+    return centroid, counts * wall.square**2
 
 
-def _rotate(s: np.ndarray) -> dict[str, np.ndarray]:
-    m = _min_jerk(s)
-    return {"angle": 90 * m, "area": 4000 * (1 - 0.4 * np.sin(np.pi * m))}
-
-
-def _clean(s: np.ndarray) -> dict[str, np.ndarray]:
-    phase = 2 * np.pi * _min_jerk(s)  # once round a circle of 300 mm diameter
-    return {"Y": 150 * np.sin(phase), "Z": 250 - 150 * np.cos(phase)}
-
-
-def _paint(s: np.ndarray) -> dict[str, np.ndarray]:
-    return {"Y": 150 * np.sin(4 * np.pi * s), "Z": 100 - 150 * s, "area": 500 + 5500 * s,
-            "H": 30 + 90 * _min_jerk(s)}
-
-
-# The features each action changes; the others stay at _BASE.
-ACTIONS: dict[str, Shape] = {"MOVE": _move, "ROTATE": _rotate, "CLEAN": _clean, "PAINT": _paint}
+def action_features(d: scripted.Demonstration) -> np.ndarray:
+    """Table 7.2's features of what a repetition changes, as the head camera sees it: position (mm),
+    apparent area (px, from its depth), colour (OpenCV's HSV), angle on screen. PAINT changes the
+    paint on the patch (its area grows, in the paint's colour); the others move one object."""
+    if d.action == "paint":
+        position, face = _painted(d.paths["marker"], scripted.PATCH)
+        colour = scripted.PATCH.painted_colour
+    else:
+        ((name, position),) = d.paths.items()
+        colour, face = OBJECTS[name]
+    depth = (position - scripted.CAMERA) @ scripted.view_axis()
+    h, s, v = colorsys.rgb_to_hsv(*(c / 255 for c in colour))
+    angle = scripted.seen_angle(d.rpy[name]) if d.rpy else np.zeros(len(d.t))
+    return np.column_stack([1000.0 * position, FOCAL_PX**2 * face / depth**2,
+                            np.tile([180 * h, 255 * s, 255 * v], (len(d.t), 1)), angle])
 
 
 def actions(n_repetitions: int = 7, seed: int = 0) -> dict[str, DemonstrationSet]:
-    """`n_repetitions` of each of MOVE / ROTATE / CLEAN / PAINT; 6-10 s each, with small
-    per-repetition changes of amplitude, offset and speed profile, plus sensor noise."""
+    """`n_repetitions` of each of MOVE / ROTATE / CLEAN / PAINT, about 8 s each, with a person's
+    variations (`shared.scripted`) plus sensor noise (a per-repetition offset and per sample)."""
     rng = np.random.default_rng(seed)
     out = {}
-    for name, shape in ACTIONS.items():
+    for name in ACTIONS:
         demos = []
-        for k in range(n_repetitions):
-            duration = rng.uniform(6.0, 10.0)
-            t = np.arange(0.0, duration, 1.0 / RATE_HZ)
-            s = (t / t[-1]) ** rng.uniform(0.9, 1.1)
-            changed = shape(s)
-            gain = rng.uniform(0.98, 1.02)
-            columns = []
-            for f in ACTION_FEATURES:
-                base, noise = _BASE[f.name], _NOISE[f.name]
-                nominal = base + gain * (changed.get(f.name, base) - base)
-                columns.append(nominal + noise * (rng.normal(0.0, 0.3) + rng.normal(0.0, 1.0,
-                                                                                   len(t))))
-            values = np.column_stack(columns)
-            demos.append(Demonstration(t, values, ACTION_FEATURES,
-                                       f"synthetic:{name.lower()}/{k + 1}"))
+        for k, d in enumerate(scripted.demonstrations(name.lower(), n_repetitions, rng, duration=8.0)):
+            d = d.resampled(RATE_HZ)
+            values = action_features(d) + _NOISE * (rng.normal(0.0, 0.3, len(_NOISE))
+                                                    + rng.normal(0.0, 1.0, (len(d.t), len(_NOISE))))
+            demos.append(Demonstration(d.t, values, ACTION_FEATURES, f"synthetic:{name.lower()}/{k + 1}"))
         out[name] = DemonstrationSet(demos)
     return out

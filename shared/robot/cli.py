@@ -50,8 +50,3 @@ def fk_command(
     T = fk(p, np.array(q))
     typer.echo(" ".join(f"{v:.6f}" for v in matrix_to_pose(T)))
     typer.echo(np.array2string(T, precision=6, suppress_small=True))
-
-
-def register(app: typer.Typer) -> None:
-    """Adds `cgda robot` to `app`."""
-    app.add_typer(robot_app, name="robot")

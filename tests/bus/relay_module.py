@@ -6,9 +6,12 @@ from __future__ import annotations
 import time
 
 from shared.bus import RpcError, messages as m
+from shared.contracts.board import JointCommand, JointState
+from shared.contracts.camera import Image
+from shared.contracts.tracker import Features
 from shared.module import Module
 
-TYPES = (m.JointState, m.JointCommand, m.Features, m.Image, m.Event)
+TYPES = (JointState, JointCommand, Features, Image, m.Event)
 
 
 class Relay(Module):
@@ -22,7 +25,7 @@ class Relay(Module):
             self.subs.append(self.node.subscriber(self.key("relay", "in", cls.__name__), cls, depth=64,
                                                   on_message=pub.put, latched=False))
         self.vocabulary.add("get errors", lambda: {s.cls.__name__: s.errors for s in self.subs},
-                            help="rejected samples per input")
+                            help="rejected samples per input", read=True)
         self.vocabulary.add("get received", lambda: {s.cls.__name__: s.received for s in self.subs})
         self.node.serve_typed(self.key(args.name, "echo"), m.Event, self.echo)
 

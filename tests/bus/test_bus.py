@@ -10,18 +10,21 @@ import pytest
 import zenoh
 
 from shared.bus import NoAnswer, Node, RpcError, Vocabulary, messages as m, parse_words, format_words
+from shared.contracts.board import JointCommand, JointState
+from shared.contracts.camera import Image
+from shared.contracts.tracker import Features
 from shared.bus.codec import DecodeError, decode, encode, encoding_of
 from tests.support import Bus, wait_until
 
 pytestmark = pytest.mark.timeout(60)
 
 SAMPLES = [
-    m.JointState(names=[f"j{i}" for i in range(6)], position=np.linspace(-90, 90, 6),
+    JointState(names=[f"j{i}" for i in range(6)], position=np.linspace(-90, 90, 6),
                  velocity=np.zeros(6), torque=np.arange(6, dtype=np.float32), mode=["pos"] * 6, stamp=1.5),
-    m.JointCommand(mode="posd", values=np.array([10.0, -5.0]), joints=[0, 3], stamp=2.0),
-    m.Features(object="marker", names=["x", "y", "z"], values=np.array([600.0, -300.0, 100.0]),
+    JointCommand(mode="posd", values=np.array([10.0, -5.0]), joints=[0, 3], stamp=2.0),
+    Features(object="marker", names=["x", "y", "z"], values=np.array([600.0, -300.0, 100.0]),
                units=["mm"] * 3, valid=False, stamp=3.0),
-    m.Image(width=4, height=3, encoding="rgb8", data=np.arange(36, dtype=np.uint8).reshape(3, 4, 3), stamp=4.0),
+    Image(width=4, height=3, encoding="rgb8", data=np.arange(36, dtype=np.uint8).reshape(3, 4, 3), stamp=4.0),
     m.Event(kind="restart", source="supervisor", text="sim restarted", data={"count": 2}),
 ]
 
@@ -62,10 +65,10 @@ def test_every_message_type_round_trips_through_another_process(relay: Bus) -> N
 
 def test_latched_publisher_serves_late_joiners(bus: Bus) -> None:
     a, b = bus.node(), bus.node()
-    pub = a.publisher("t/arm/state", m.JointState)
+    pub = a.publisher("t/arm/state", JointState)
     pub.put(SAMPLES[0])
     time.sleep(0.2)
-    late = b.subscriber("t/arm/state", m.JointState)
+    late = b.subscriber("t/arm/state", JointState)
     assert late.recv(timeout=3) is not None
     assert late.latest() is not None
 
@@ -86,7 +89,9 @@ def test_ring_buffer_keeps_newest(bus: Bus) -> None:
 def test_rpc_words_errors_and_no_answer(relay: Bus) -> None:
     client = relay.node().client("relay/rpc", timeout=3)
     help_rows = client.call("help")
-    assert ["get errors", "rejected samples per input"] in help_rows
+    assert ["get errors", "rejected samples per input",
+            {"access": "read", "timeout": 2.0, "max_bytes": 65536}] in help_rows
+    assert {"help", "status", "quit"} <= {row[0] for row in help_rows}
     assert client.call("status")["name"] == "relay"
     reply = client.ask("no", "such", "thing")
     assert not reply.ok and "unknown command" in reply.error
@@ -116,7 +121,7 @@ def test_typed_requests_from_threads_keep_several_servers_busy(bus: Bus) -> None
 
 def test_vocabulary_and_words_in_process(bus: Bus) -> None:
     server, client_node = bus.node(), bus.node()
-    voc = Vocabulary()
+    voc = Vocabulary(status=lambda: {})
     voc.add("set poss", lambda values: sum(values), args="(V…)")
     voc.add("set pos", lambda j, v: [j, v], args="J V")
     voc.add("boom", lambda: 1 / 0)
@@ -134,7 +139,7 @@ def test_vocabulary_and_words_in_process(bus: Bus) -> None:
 
 
 def test_vocabulary_checks_the_number_of_words_a_handler_takes() -> None:
-    voc = Vocabulary()
+    voc = Vocabulary(status=lambda: {})
     voc.add("get", lambda what, part="all": [what, part], args="WHAT [PART]")
     voc.add("log", lambda *words: len(words))
     assert voc.dispatch(["get", "encs"]) == ["encs", "all"]
@@ -176,7 +181,7 @@ def test_malformed_payloads_are_counted_and_the_module_keeps_running(relay: Bus)
     key = "t/relay/in/JointState"
     raw = relay.node().session.declare_publisher(key)      # plain Zenoh: anything can be sent
     assert wait_until(lambda: raw.matching_status.matching, 5)
-    enc = encoding_of(m.JointState)
+    enc = encoding_of(JointState)
     good = encode(SAMPLES[0])
     bad_array = msgspec.msgpack.encode({"names": ["a"], "position": {"dtype": "<f8", "shape": [10**6],
                                                                      "data": b"\0" * 8}})
@@ -188,7 +193,7 @@ def test_malformed_payloads_are_counted_and_the_module_keeps_running(relay: Bus)
     raw.put(good, encoding="application/msgpack;cgda.Event/1")     # wrong schema
     client = relay.node().client("relay/rpc")
     assert wait_until(lambda: client.call("get", "errors")["JointState"] == 6, 5)
-    out = relay.node().subscriber("t/relay/out/JointState", m.JointState, latched=False)
+    out = relay.node().subscriber("t/relay/out/JointState", JointState, latched=False)
     for _ in range(10):
         raw.put(good, encoding=enc)
         if out.recv(timeout=0.5) is not None:
@@ -199,13 +204,13 @@ def test_malformed_payloads_are_counted_and_the_module_keeps_running(relay: Bus)
 
 def test_decode_errors_name_the_key_and_reason() -> None:
     with pytest.raises(DecodeError, match="t/x: schema 'application/msgpack;cgda.Event/1'"):
-        decode(encode(SAMPLES[0]), m.JointState, "application/msgpack;cgda.Event/1", where="t/x")
+        decode(encode(SAMPLES[0]), JointState, "application/msgpack;cgda.Event/1", where="t/x")
     with pytest.raises(DecodeError, match="array data has 8 bytes"):
         decode(msgspec.msgpack.encode({"names": [], "position": {"dtype": "<f8", "shape": [2], "data": b"\0" * 8}}),
-               m.JointState, where="t/x")
+               JointState, where="t/x")
     with pytest.raises(DecodeError, match="dtype .* not allowed"):
         decode(msgspec.msgpack.encode({"names": [], "position": {"dtype": "|O", "shape": [1], "data": b"\0" * 8}}),
-               m.JointState, where="t/x")
+               JointState, where="t/x")
 
 
 def test_plain_zenoh_and_msgpack_client_interoperates(relay: Bus) -> None:
@@ -221,3 +226,24 @@ def test_plain_zenoh_and_msgpack_client_interoperates(relay: Bus) -> None:
     assert seen["source"] == "relay"
     assert seen["rpc"]["ok"] is True and seen["rpc"]["value"]["JointState"] >= 1
     assert seen["rpc_text"]["ok"] is True and seen["rpc_text"]["value"]["JointState"] == 0
+
+
+def test_a_command_declares_what_it_is_and_help_shows_it(bus: Bus) -> None:
+    """Read-only or commanding, its own timeout, its request limit: declared once, in `help`, enforced."""
+    voc = Vocabulary(status=lambda: {"moves": 0})
+    voc.add("get pos", lambda: 1.0, read=True)
+    voc.add("wait", lambda: "ok", timeout=30.0)
+    voc.add("set poss", lambda values: len(values), max_bytes=100)
+    rows = {usage: declared for usage, _, declared in voc.help()}
+    assert rows["get pos"] == {"access": "read", "timeout": 2.0, "max_bytes": 65536}
+    assert rows["wait"] == {"access": "command", "timeout": 30.0, "max_bytes": 65536}
+    assert rows["help"]["access"] == rows["status"]["access"] == "read"
+    assert voc.dispatch(["status"]) == {"moves": 0}
+    server = bus.node()
+    server.serve("t/limits/rpc", voc)
+    client = bus.node().client("t/limits/rpc")
+    assert client.call("set", "poss", [1, 2]) == 2
+    refused = client.ask("set", "poss", list(range(100)))
+    assert not refused.ok and "exceeds its 100-byte limit" in refused.error
+    with pytest.raises(ValueError, match="timeout and max_bytes must be positive"):
+        voc.add("bad", lambda: 0, timeout=0)

@@ -7,14 +7,14 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
+from modules.cli import app
 from shared.cgda.synthetic import actions, block_moving
-from shared.cli import app
 
 from .conftest import write_lab, write_yarp
 
 
 def _cgda(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-c", "from shared.cli import main; main()", *args],
+    return subprocess.run([sys.executable, "-c", "from modules.cli import main; main()", *args],
                           capture_output=True, text=True, timeout=60)
 
 

@@ -49,7 +49,7 @@ def test_scripts_print_replies_and_exit_by_outcome(arm: Bus) -> None:
     r = run(arm, "toySim/toyArm", stdin="# a script on stdin\nset poss (1 2 3 4 5 6)\nget enc 2\n")
     assert (r.returncode, r.stdout.splitlines()) == (0, ["[ok]", "[ok] 3"]), r.stderr
 
-    r = run(arm, "console", "/toy_arm", "-c", "status", entry=("-c", "from shared.cli import main; main()"))
+    r = run(arm, "console", "/toy_arm", "-c", "status", entry=("-c", "from modules.cli import main; main()"))
     assert r.returncode == 0 and r.stdout.startswith("[ok] ((name toy_arm) (prefix toySim)"), r.stderr
 
     r = run(arm, "toySim/toyArm", "-c", "help")                  # help is a table, not a bottle

@@ -13,6 +13,9 @@ from modules.console.hz import RateMeter, format_stats
 from modules.console.pub import FieldError, build_message, find_schema
 from modules.console.repl import VocabularyCompleter, format_help, format_reply, rpc_key, split_commands
 from shared.bus import Header, InvalidKey, messages as m
+from shared.contracts.board import JointCommand, JointState
+from shared.contracts.camera import Image
+from shared.contracts.tracker import Features
 from shared.bus.codec import DecodeError, encode, encoding_of
 
 pytestmark = pytest.mark.timeout(20)
@@ -73,10 +76,10 @@ def test_replies_print_the_yarp_way() -> None:
 
 
 def test_echo_shows_a_registered_schema_compactly() -> None:
-    state = m.JointState(names=["a", "b"], position=np.array([1.5, -2.0]), mode=["pos", "vel"])
+    state = JointState(names=["a", "b"], position=np.array([1.5, -2.0]), mode=["pos", "vel"])
     header = Header(seq=7, t_ns=1_700_000_000_000_000_000, source="sim")
-    d = decode_sample("teo/arm/state", encoding_of(m.JointState), encode(state), header.pack())
-    assert isinstance(d.value, m.JointState) and d.schema == "cgda.JointState/1"
+    d = decode_sample("teo/arm/state", encoding_of(JointState), encode(state), header.pack())
+    assert isinstance(d.value, JointState) and d.schema == "cgda.JointState/1"
     text = format_text(d)
     assert text.splitlines()[0].startswith("--- teo/arm/state  cgda.JointState/1  #7 from sim at ")
     assert "position: [ 1.5 -2. ]  float64[2]" in text and "mode: [pos, vel]" in text
@@ -85,11 +88,11 @@ def test_echo_shows_a_registered_schema_compactly() -> None:
 
 
 def test_echo_summarises_big_arrays() -> None:
-    image = m.Image(width=4, height=2, encoding="rgb8", data=np.arange(24, dtype=np.uint8).reshape(2, 4, 3))
-    text = format_text(decode_sample("cam/rgb", encoding_of(m.Image), encode(image)))
+    image = Image(width=4, height=2, encoding="rgb8", data=np.arange(24, dtype=np.uint8).reshape(2, 4, 3))
+    text = format_text(decode_sample("cam/rgb", encoding_of(Image), encode(image)))
     assert "data: uint8[2, 4, 3] min 0 max 23 mean 11.5" in text
-    long = m.Features(object="o", names=[f"f{i}" for i in range(40)], values=np.arange(40.0))
-    text = format_text(decode_sample("t/f", encoding_of(m.Features), encode(long)))
+    long = Features(object="o", names=[f"f{i}" for i in range(40)], values=np.arange(40.0))
+    text = format_text(decode_sample("t/f", encoding_of(Features), encode(long)))
     assert "..." in text.split("values: ")[1].splitlines()[0] and "(40 items)" in text
 
 
@@ -102,22 +105,22 @@ def test_echo_decodes_unknown_msgpack_and_other_encodings() -> None:
 
 
 def test_echo_names_the_key_of_a_sample_that_does_not_decode() -> None:
-    truncated = encode(m.JointCommand(mode="pos", values=np.zeros(6)))[:-5]
+    truncated = encode(JointCommand(mode="pos", values=np.zeros(6)))[:-5]
     with pytest.raises(DecodeError, match="teo/arm/command"):
-        decode_sample("teo/arm/command", encoding_of(m.JointCommand), truncated)
+        decode_sample("teo/arm/command", encoding_of(JointCommand), truncated)
     with pytest.raises(DecodeError, match="x/y"):
         decode_sample("x/y", "application/msgpack", b"\xc1")
 
 
 def test_pub_builds_a_checked_message() -> None:
     msg = build_message("cgda.JointCommand", ["mode=posd", "values=(10 20 0 0 0 -5.5)", "joints=(0 1 2 3 4 5)"])
-    assert isinstance(msg, m.JointCommand) and msg.mode == "posd" and msg.joints == [0, 1, 2, 3, 4, 5]
+    assert isinstance(msg, JointCommand) and msg.mode == "posd" and msg.joints == [0, 1, 2, 3, 4, 5]
     assert msg.values.dtype == np.float64 and msg.values.tolist() == [10, 20, 0, 0, 0, -5.5]
     ev = build_message("cgda.Event/1", ["kind=note", "source=me", "text=two words"])
     assert ev.text == "two words"
     feats = build_message("cgda.Features", ["object=ball", "names=(x)", "values=3", "valid=false"])
     assert feats.values.tolist() == [3.0] and feats.valid is False and feats.names == ["x"]
-    assert find_schema("cgda.JointState") is m.JointState
+    assert find_schema("cgda.JointState") is JointState
 
 
 @pytest.mark.parametrize("fields, error", [

@@ -6,7 +6,8 @@ from typing import Any
 
 import numpy as np
 
-from shared.bus import RpcError, messages as m
+from shared.bus import RpcError
+from shared.contracts.board import JointCommand, JointState
 from shared.module import Module
 
 LIMIT = 90.0
@@ -30,12 +31,12 @@ class ToyArm(Module):
         v.add("set icmd cmod", self._set_mode, help="control mode of one joint", args="j " + "|".join(MODES))
         v.add("get icmd cmds", lambda: self.modes, help="control modes")
         self.node.serve(self.key("toyArm", "rpc"), v)
-        self.state = self.node.publisher(self.key("toyArm", "state"), m.JointState)
-        self.node.subscriber(self.key("toyArm", "command"), m.JointCommand, on_message=self._command,
+        self.state = self.node.publisher(self.key("toyArm", "state"), JointState)
+        self.node.subscriber(self.key("toyArm", "command"), JointCommand, on_message=self._command,
                              latched=False)
 
     def update(self) -> None:
-        self.state.put(m.JointState(names=[f"j{i}" for i in range(6)], position=self.position.copy(),
+        self.state.put(JointState(names=[f"j{i}" for i in range(6)], position=self.position.copy(),
                                     mode=list(self.modes)))
 
     def _joint(self, j: Any) -> int:
@@ -61,7 +62,7 @@ class ToyArm(Module):
             raise RpcError(f"unknown mode {mode!r}")
         self.modes[self._joint(j)] = mode
 
-    def _command(self, cmd: m.JointCommand) -> None:
+    def _command(self, cmd: JointCommand) -> None:
         if cmd.mode == "pos" and cmd.values.shape == (6,):
             try:
                 self.position = self._check(cmd.values.astype(float))

@@ -11,9 +11,10 @@ import time
 
 import numpy as np
 
-from modules.dart_sim.scene import SceneSpec
-from modules.dart_sim.world import SimWorld
-from shared.bus import Node, join, messages as msg
+from shared.scene import SceneSpec
+from shared.sim.world import SimWorld
+from shared.bus import Node, join
+from shared.contracts.board import JointCommand, JointState
 from shared.robot import load_robot
 
 
@@ -22,17 +23,17 @@ class SimHardware:
                  period: float = 0.01) -> None:
         self.world = SimWorld(load_robot("teo"), SceneSpec())
         self.period, self.parts = period, parts
-        self.setpoints: list[tuple[str, msg.JointCommand]] = []
+        self.setpoints: list[tuple[str, JointCommand]] = []
         self._lock = threading.Lock()
         self._stop = threading.Event()
-        self._pubs = {p: node.publisher(join(prefix, "hw", p, "state"), msg.JointState) for p in parts}
-        self._subs = [node.subscriber(join(prefix, "hw", p, "setpoint"), msg.JointCommand, depth=64,
+        self._pubs = {p: node.publisher(join(prefix, "hw", p, "state"), JointState) for p in parts}
+        self._subs = [node.subscriber(join(prefix, "hw", p, "setpoint"), JointCommand, depth=64,
                                       on_message=lambda c, p=p: self._on_setpoint(p, c), latched=False)
                       for p in parts]
         self._thread = threading.Thread(target=self._run, daemon=True)
         self._thread.start()
 
-    def _on_setpoint(self, part: str, cmd: msg.JointCommand) -> None:
+    def _on_setpoint(self, part: str, cmd: JointCommand) -> None:
         with self._lock:
             self.setpoints.append((part, cmd))
             self.world.command(part, cmd.mode, cmd.values, cmd.joints)
@@ -45,7 +46,7 @@ class SimHardware:
                 self.world.step(steps)
                 states = {p: self.world.joint_state(p) for p in self.parts}
             for p, (q, qd, tau, modes) in states.items():
-                self._pubs[p].put(msg.JointState(names=[j.name for j in self.world.part(p).part.joints],
+                self._pubs[p].put(JointState(names=[j.name for j in self.world.part(p).part.joints],
                                                  position=q, velocity=qd, torque=tau, mode=modes,
                                                  stamp=time.time()))
             next_t += self.period

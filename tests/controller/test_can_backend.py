@@ -11,7 +11,8 @@ import can
 import pytest
 
 from modules.controller_manager import ipos
-from modules.controller_manager.backends import BackendError, FaultError, LimitError, Mode, make_backend
+from modules.controller_manager.backends import BackendError, FaultError, LimitError, make_backend
+from shared.contracts.board import Mode
 from modules.controller_manager.backends.can import CanBackend
 from modules.controller_manager.emulated_drive import EmulatedDrives
 from shared.robot.model import Drive, Joint

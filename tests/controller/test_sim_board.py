@@ -11,7 +11,8 @@ import pytest
 from modules.controller_manager.backends import JointReading, make_backend
 from modules.controller_manager.cartesian import CartesianControl
 from modules.controller_manager.control_board import ControlBoard, Controller
-from shared.bus import RpcError, messages as msg
+from shared.bus import RpcError
+from shared.contracts.board import JointCommand, JointState
 from shared.robot import fk, load_robot, matrix_to_pose
 from tests.controller.hw_sim import SimHardware
 from tests.support import Bus, wait_until
@@ -78,10 +79,10 @@ def test_beyond_limit_is_refused_and_never_reaches_hardware(rig: Rig) -> None:
         rig.rpc.call("set", "pos", 0, 200.0)
     assert rig.rpc.call("get", "llim", 0) == [-96.8, 113.2]
     rig.rpc.call("set", "icmd", "cmod", 1, "posd")
-    pub = rig.client_node.publisher("teoSim/leftArm/command", msg.JointCommand, latched=False)
+    pub = rig.client_node.publisher("teoSim/leftArm/command", JointCommand, latched=False)
     assert pub.wait_matching(5.0)
     for _ in range(5):
-        pub.put(msg.JointCommand(mode="posd", values=np.array([300.0]), joints=[1]))
+        pub.put(JointCommand(mode="posd", values=np.array([300.0]), joints=[1]))
         time.sleep(0.01)
     assert wait_until(lambda: rig.board.rejected == 5, 2.0)
     time.sleep(0.1)
@@ -92,10 +93,10 @@ def test_beyond_limit_is_refused_and_never_reaches_hardware(rig: Rig) -> None:
 
 def test_watchdog_holds_position_when_stream_stops(rig: Rig) -> None:
     rig.rpc.call("set", "icmd", "cmod", 3, "vel")
-    pub = rig.client_node.publisher("teoSim/leftArm/command", msg.JointCommand, latched=False)
+    pub = rig.client_node.publisher("teoSim/leftArm/command", JointCommand, latched=False)
     assert pub.wait_matching(5.0)
     for _ in range(15):
-        pub.put(msg.JointCommand(mode="vel", values=np.array([20.0]), joints=[3]))
+        pub.put(JointCommand(mode="vel", values=np.array([20.0]), joints=[3]))
         time.sleep(0.02)
     assert rig.hw.positions()[3] > 2.0                   # it was moving
     assert wait_until(lambda: rig.board.watchdog_trips == 1, 1.0)
@@ -122,8 +123,8 @@ def test_controller_torque_is_added_to_torq_references(rig: Rig) -> None:
 
 
 def test_state_stream_and_movj_within_5mm(rig: Rig) -> None:
-    states: list[msg.JointState] = []
-    rig.client_node.subscriber("teoSim/leftArm/state", msg.JointState, on_message=states.append)
+    states: list[JointState] = []
+    rig.client_node.subscriber("teoSim/leftArm/state", JointState, on_message=states.append)
     q_goal = np.array([20.0, 15.0, 10.0, 30.0, 5.0, 10.0])
     goal = matrix_to_pose(fk(ARM, q_goal))
     rig.cartesian.call("set", "cptd", 1.0)

@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 
 from modules.cgda_planner import demonstrations
-from modules.dart_sim.scene import load_scene
+from shared.scene import load_scene
 
 SCENE = "apps/scenes/paint_wall.yaml"
 ORDER = [0, 1, 2, 3]

@@ -10,9 +10,10 @@ from modules.cgda_planner import demonstrations
 from modules.cgda_planner.features import FeatureError, FeatureMap
 from modules.cgda_planner.job import ExecuteRequest, RequestError
 from modules.cgda_planner.report import RunFolder, RunFolderError
-from modules.dart_sim.rollout import Rollout, RolloutRequest, choose_kinematics
-from modules.dart_sim.scene import load_scene
-from modules.dart_sim.world import SimWorld
+from shared.contracts.rollouts import RolloutRequest
+from shared.sim.rollout import Rollout, choose_kinematics
+from shared.scene import load_scene
+from shared.sim.world import SimWorld
 from shared.cgda.data import read_demonstrations
 from shared.cgda.dmf import DemonstrationSelector
 from shared.cgda.execution import Step

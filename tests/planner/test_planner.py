@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from modules.cgda_planner.module import PROGRESS_KEY, RPC_KEY, PlannerProgress
+from shared.contracts.planner import PROGRESS_KEY, RPC_KEY, PlannerProgress
 from shared.bus import RpcError
 from tests.planner.conftest import ORDER, SCENE, wait_for_file
 from tests.support import Bus, wait_until
@@ -57,7 +57,7 @@ def test_bad_requests_get_clear_errors_and_the_planner_keeps_serving(bus, tmp_pa
 
 @pytest.mark.timeout(120)
 def test_a_killed_planner_resumes_from_its_checkpoint(bus, tmp_path, paint_demos):
-    bus.spawn("-m", "modules.dart_sim", "--name", "sim", "--scene", SCENE, "--worker", name="sim",
+    bus.spawn("-m", "modules.rollout_worker", "--name", "sim", "--scene", SCENE, name="sim",
               ready_timeout=30)
     planner = start_planner(bus, tmp_path, "--learn", "PAINT", str(paint_demos))
     node = bus.node()
@@ -91,10 +91,10 @@ def test_a_killed_planner_resumes_from_its_checkpoint(bus, tmp_path, paint_demos
 
 
 def test_cgda_plan_execute_follows_the_job_and_exits_with_its_code(bus, tmp_path, paint_demos):
-    bus.spawn("-m", "modules.dart_sim", "--name", "sim", "--scene", SCENE, "--worker", name="sim",
+    bus.spawn("-m", "modules.rollout_worker", "--name", "sim", "--scene", SCENE, name="sim",
               ready_timeout=30)
     start_planner(bus, tmp_path, "--learn", "PAINT", str(paint_demos))
-    cli = [sys.executable, "-c", "from shared.cli import main; main()", "plan"]
+    cli = [sys.executable, "-c", "from modules.cli import main; main()", "plan"]
     where = ["--connect", bus.endpoint, "--namespace", bus.namespace]
     done = subprocess.run([*cli, "execute", "PAINT", "--epsilon", "8", "--no-perform", "--seed", "2", *where],
                           env=bus.env(), capture_output=True, text=True, timeout=60)

@@ -15,16 +15,16 @@ import numpy as np
 import pytest
 from ruamel.yaml import YAML
 
-from modules.dart_sim.camera import DepthCamera
-from modules.dart_sim.scene import load_scene
-from modules.dart_sim.world import SimWorld
+from shared.sim.camera import DepthCamera
+from shared.scene import load_scene
+from shared.sim.world import SimWorld
 from modules.demonstrator.actions import ACTIONS, HAND, RATE, SPREAD, VIEW_PITCH, demonstration, view_axis
 from shared.bus import free_endpoint
 from shared.robot import ik, load_robot
 
 ROOT = Path(__file__).resolve().parents[2]
 DEMOS_SCENE = ROOT / "modules" / "demonstrator" / "scenes" / "demos.yaml"
-CGDA = [sys.executable, "-c", "from shared.cli import main; main()"]
+CGDA = [sys.executable, "-c", "from modules.cli import main; main()"]
 
 
 def test_clean_is_one_turn_of_a_30_cm_circle_and_repetitions_differ_like_a_person_s() -> None:

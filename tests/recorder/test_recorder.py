@@ -11,7 +11,8 @@ import numpy as np
 import pytest
 
 from modules.recorder.playback import Schedule, read_demonstration
-from shared.bus import messages as msg
+from shared.contracts.board import JointState
+from shared.contracts.tracker import Features
 from shared.cgda.data import DataError, DataWarning
 from shared.cgda.data import read_demonstration as cgda_read
 from tests.support import wait_until
@@ -35,8 +36,8 @@ def test_record_replay_record_gives_identical_values(bus, tmp_path: Path) -> Non
               "--dir", str(first), "--action", "clean", name="recorder")
     node = bus.node()
     rpc = node.client("recorder/rpc")
-    marker = node.publisher("tracker/marker/features", msg.Features, latched=False)
-    arm = node.publisher("teoSim/hw/leftArm/state", msg.JointState, latched=False)
+    marker = node.publisher("tracker/marker/features", Features, latched=False)
+    arm = node.publisher("teoSim/hw/leftArm/state", JointState, latched=False)
     assert marker.wait_matching(5) and arm.wait_matching(5)
     folder = Path(rpc.call("start"))
     assert folder == first / "clean" / "001"
@@ -44,10 +45,10 @@ def test_record_replay_record_gives_identical_values(bus, tmp_path: Path) -> Non
     t0 = 1_700_000_000.0
     for i in range(40):
         xyz = rng.normal(size=3) * 100 + [500, 0, 200]
-        marker.put(msg.Features(object="marker", names=["x", "y", "z"], units=["mm"] * 3, values=xyz,
+        marker.put(Features(object="marker", names=["x", "y", "z"], units=["mm"] * 3, values=xyz,
                                 valid=i % 10 != 5, stamp=t0 + i / 30 + 1e-7 * rng.random()))
         if i % 3 == 0:
-            arm.put(msg.JointState(names=[f"j{k}" for k in range(6)], position=rng.normal(size=6) * 30,
+            arm.put(JointState(names=[f"j{k}" for k in range(6)], position=rng.normal(size=6) * 30,
                                    stamp=t0 + i / 30))
         time.sleep(0.005)
     data = folder / "tracker" / "marker" / "features" / "data.log"
@@ -82,8 +83,8 @@ def test_the_icra2018_logs_replay_with_their_timing(bus) -> None:
     assert {s.key for s in streams} == {"jr3", "paintSquaresOnScreen", "teo/leftArm", "teo/rightArm"}
     arm = next(s for s in streams if s.key == "teo/leftArm")
     node = bus.node()
-    got: list[tuple[float, msg.Features]] = []
-    node.subscriber("play/teo/leftArm", msg.Features, latched=False,
+    got: list[tuple[float, Features]] = []
+    node.subscriber("play/teo/leftArm", Features, latched=False,
                     on_message=lambda m: got.append((time.monotonic(), m)))
     speed = 10.0
     player = bus.spawn("-m", "modules.recorder.player", str(ICRA / "iron"), "--number", "4", "--speed",
@@ -102,11 +103,11 @@ def test_a_killed_recorder_leaves_whole_lines_and_loses_at_most_the_last_sample(
     proc = bus.spawn("-m", "modules.recorder", "--key", "tracker/m/features", "--dir", str(tmp_path),
                      "--start", name="recorder")
     node = bus.node()
-    pub = node.publisher("tracker/m/features", msg.Features, latched=False)
+    pub = node.publisher("tracker/m/features", Features, latched=False)
     assert pub.wait_matching(5)
     data = tmp_path / "action" / "001" / "tracker" / "m" / "features" / "data.log"
     for i in range(20):
-        pub.put(msg.Features(object="m", names=["a", "b"], values=np.array([i, i * 0.1]), stamp=10.0 + i))
+        pub.put(Features(object="m", names=["a", "b"], values=np.array([i, i * 0.1]), stamp=10.0 + i))
         assert wait_until(lambda: len(_lines(data)) == i + 1, 3), f"sample {i} not on disk before the next"
     os.kill(proc.pid, signal.SIGKILL)
     proc.wait(timeout=5)
@@ -119,17 +120,17 @@ def test_bad_samples_are_dropped_and_counted_and_recording_goes_on(bus, tmp_path
     bus.spawn("-m", "modules.recorder", "--key", "tracker/**", "--dir", str(tmp_path), name="recorder")
     node = bus.node()
     rpc = node.client("recorder/rpc")
-    pub = node.publisher("tracker/m/features", msg.Features, latched=False)
+    pub = node.publisher("tracker/m/features", Features, latched=False)
     assert pub.wait_matching(5)
     with pytest.raises(Exception, match="not recording"):
         rpc.call("stop")
     rpc.call("start")
-    pub.put(msg.Features(object="m", names=["a"], values=np.array([1.0]), stamp=1.0))
-    pub.put(msg.Features(object="m", names=["a", "b"], values=np.array([1.0]), stamp=2.0))       # 1 value, 2 names
-    pub.put(msg.Features(object="m", names=["a"], values=np.array([np.nan]), stamp=3.0))         # NaN, valid
+    pub.put(Features(object="m", names=["a"], values=np.array([1.0]), stamp=1.0))
+    pub.put(Features(object="m", names=["a", "b"], values=np.array([1.0]), stamp=2.0))       # 1 value, 2 names
+    pub.put(Features(object="m", names=["a"], values=np.array([np.nan]), stamp=3.0))         # NaN, valid
     node.session.put("tracker/m/features", b"\xc1", encoding="application/msgpack;cgda.Features/1")
     node.session.put("tracker/x/debug", b"", encoding="application/msgpack;cgda.Image/1")         # not recordable
-    pub.put(msg.Features(object="m", names=["a"], values=np.array([2.0]), stamp=4.0))
+    pub.put(Features(object="m", names=["a"], values=np.array([2.0]), stamp=4.0))
     assert wait_until(lambda: rpc.call("status")["rejected"] == 4, 5)
     assert wait_until(lambda: rpc.call("status")["samples"] == {"tracker/m/features": 2}, 5)
     folder = rpc.call("next")
@@ -158,7 +159,7 @@ def test_player_reads_cut_logs_and_refuses_broken_ones(tmp_path: Path) -> None:
         streams = read_demonstration(tmp_path / "demo")
     joint = streams[0].message(0)
     assert [s.key for s in streams] == ["teo/leftArm/state", "s"] and streams[0].object == "arm"
-    assert isinstance(joint, msg.JointState) and joint.names == ["j0", "j1"] and joint.stamp == 3.0
+    assert isinstance(joint, JointState) and joint.names == ["j0", "j1"] and joint.stamp == 3.0
     assert joint.position.tolist() == [10, -20]
     (stream / "data.log").write_text("0 1.0 5\n1 1.5 x\n")
     with pytest.raises(DataError, match=r"data.log:2: 'x' is not a number"):

@@ -7,11 +7,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-import typer
 from typer.testing import CliRunner
 
+from modules.cli import app as cgda
 from shared.robot import Robot, load_robot, robots_dir
-from shared.robot.cli import register
 from shared.robot.urdf import is_current, link_name, to_urdf
 
 from .conftest import dart_skeleton
@@ -65,9 +64,7 @@ def test_planar3_urdf_in_dart(planar3: Robot) -> None:
 
 
 def _cli(*args: str) -> tuple[int, str]:
-    app = typer.Typer()
-    register(app)
-    result = CliRunner().invoke(app, list(args))
+    result = CliRunner().invoke(cgda, list(args))
     return result.exit_code, result.output
 
 

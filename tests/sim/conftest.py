@@ -4,8 +4,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from modules.dart_sim.scene import load_scene
-from modules.dart_sim.world import SimWorld
+from shared.scene import load_scene
+from shared.sim.world import SimWorld
 from shared.robot import fk_batch, load_robot
 
 

@@ -4,8 +4,8 @@ import dataclasses
 import cv2
 import numpy as np
 
-from modules.dart_sim.camera import DepthCamera, Primitive
-from modules.dart_sim.scene import CameraSpec
+from shared.sim.camera import DepthCamera, Primitive
+from shared.scene import CameraSpec
 
 
 def _at(x: float, y: float, z: float) -> np.ndarray:

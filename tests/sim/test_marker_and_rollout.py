@@ -3,10 +3,11 @@ import cv2
 import numpy as np
 import pytest
 
-from modules.dart_sim.camera import DepthCamera
-from modules.dart_sim.rollout import DHKinematics, Rollout, RolloutRequest, choose_kinematics
-from modules.dart_sim.scene import load_scene
-from modules.dart_sim.world import SimWorld
+from shared.sim.camera import DepthCamera
+from shared.contracts.rollouts import RolloutRequest
+from shared.sim.rollout import DHKinematics, Rollout, choose_kinematics
+from shared.scene import load_scene
+from shared.sim.world import SimWorld
 
 from .conftest import config_near, settle
 

@@ -8,14 +8,15 @@ from typing import Iterator
 import numpy as np
 import pytest
 
-from modules.dart_sim.camera import DepthCamera
-from modules.dart_sim.module import SceneState
-from modules.dart_sim.rollout import RolloutReply, RolloutRequest, spread_rollouts
-from modules.dart_sim.scene import load_scene
-from modules.dart_sim.world import SimWorld
+from shared.sim.camera import DepthCamera
+from shared.contracts.sim import SceneState
+from shared.contracts.rollouts import RolloutReply, RolloutRequest, spread_rollouts
+from shared.scene import load_scene
+from shared.sim.world import SimWorld
 from shared.bus import RpcError
 from shared.robot import load_robot
-from shared.bus import messages as msg
+from shared.contracts.board import JointCommand, JointState
+from shared.contracts.camera import Image
 from tests.support import Bus, wait_until
 
 
@@ -33,27 +34,27 @@ def busy_process() -> Iterator[None]:
 @pytest.mark.timeout(90)
 def test_simulator_process_end_to_end(bus: Bus) -> None:
     bus.spawn("-m", "modules.dart_sim", "--name", "sim_a", name="sim_a", ready_timeout=30)
-    bus.spawn("-m", "modules.dart_sim", "--name", "sim_b", "--worker", name="sim_b", ready_timeout=30)
+    bus.spawn("-m", "modules.rollout_worker", "--name", "sim_b", name="sim_b", ready_timeout=30)
     node = bus.node()
-    state = node.subscriber("teoSim/hw/rightArm/state", msg.JointState)
-    rgb = node.subscriber("teoSim/xtion/rgb", msg.Image, depth=64)
-    depth = node.subscriber("teoSim/xtion/depth", msg.Image, depth=4)
+    state = node.subscriber("teoSim/hw/rightArm/state", JointState)
+    rgb = node.subscriber("teoSim/xtion/rgb", Image, depth=64)
+    depth = node.subscriber("teoSim/xtion/depth", Image, depth=4)
     scene = node.subscriber("teoSim/scene/state", SceneState)
     sim, status = node.client("teoSim/sim/rpc", timeout=5), node.client("sim_a/rpc", timeout=5)
     assert wait_until(lambda: state.latest() is not None, 10)
 
     # a position setpoint moves the arm; bad ones are refused, counted, and move nothing
-    setpoint = node.publisher("teoSim/hw/rightArm/setpoint", msg.JointCommand, latched=False)
+    setpoint = node.publisher("teoSim/hw/rightArm/setpoint", JointCommand, latched=False)
     assert setpoint.wait_matching(5)
-    setpoint.put(msg.JointCommand(mode="pos", values=np.array([-20.0]), joints=[0]))
+    setpoint.put(JointCommand(mode="pos", values=np.array([-20.0]), joints=[0]))
     assert wait_until(lambda: abs(state.latest().position[0] + 20) < 0.5, 10)
-    for bad in (msg.JointCommand(mode="pos", values=np.array([np.nan]), joints=[0]),
-                msg.JointCommand(mode="pos", values=np.array([500.0]), joints=[0]),
-                msg.JointCommand(mode="pos", values=np.zeros(3))):
+    for bad in (JointCommand(mode="pos", values=np.array([np.nan]), joints=[0]),
+                JointCommand(mode="pos", values=np.array([500.0]), joints=[0]),
+                JointCommand(mode="pos", values=np.zeros(3))):
         setpoint.put(bad)
-    stray = node.publisher("teoSim/hw/leftLeg/setpoint", msg.JointCommand, latched=False)
+    stray = node.publisher("teoSim/hw/leftLeg/setpoint", JointCommand, latched=False)
     stray.wait_matching(5)
-    stray.put(msg.JointCommand(mode="pos", values=np.zeros(6)))
+    stray.put(JointCommand(mode="pos", values=np.zeros(6)))
     want = {"leftArm": 0, "rightArm": 3, "unknown part": 1}
     assert wait_until(lambda: status.call("status")["rejected"] == want, 10), status.call("status")["rejected"]
     time.sleep(0.2)
@@ -78,7 +79,7 @@ def test_simulator_process_end_to_end(bus: Bus) -> None:
 
     # the camera publishes at ≥ 25 Hz while the arm moves and another process keeps a core busy
     assert wait_until(lambda: rgb.latest() is not None and depth.latest() is not None, 10)
-    setpoint.put(msg.JointCommand(mode="pos", values=np.array([-60.0, -20.0, 0, 60.0, 0, 0])))
+    setpoint.put(JointCommand(mode="pos", values=np.array([-60.0, -20.0, 0, 60.0, 0, 0])))
     with busy_process():
         while rgb.next(timeout=0) is not None:       # drain what queued before the window
             pass

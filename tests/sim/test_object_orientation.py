@@ -10,9 +10,9 @@ from scipy.spatial.transform import Rotation
 
 from modules.camera_tracker.config import load_config
 from modules.camera_tracker.tracker import Tracker
-from modules.dart_sim.camera import DepthCamera
-from modules.dart_sim.scene import load_scene
-from modules.dart_sim.world import CommandError, SimWorld
+from shared.sim.camera import DepthCamera
+from shared.scene import load_scene
+from shared.sim.world import CommandError, SimWorld
 from modules.demonstrator.actions import turned_about_view
 from shared.bus import RpcError
 from tests.support import Bus

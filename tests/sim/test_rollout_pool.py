@@ -5,7 +5,7 @@ import time
 import numpy as np
 import pytest
 
-from modules.dart_sim.rollout import RolloutPool, RolloutRequest
+from shared.contracts.rollouts import RolloutPool, RolloutRequest
 from shared.bus import RpcError
 from tests.support import Bus, wait_until
 
@@ -19,7 +19,7 @@ def batch(n: int) -> RolloutRequest:
 
 @pytest.mark.timeout(90)
 def test_a_batch_is_balanced_and_survives_a_worker_killed_midway(bus: Bus) -> None:
-    procs = {name: bus.spawn("-m", "modules.dart_sim", "--name", name, "--worker", name=name, ready_timeout=30)
+    procs = {name: bus.spawn("-m", "modules.rollout_worker", "--name", name, name=name, ready_timeout=30)
              for name in ("w0", "w1")}
     pool = RolloutPool(bus.node())
     assert wait_until(lambda: pool.workers() == list(WORKERS), 10)   # a young session sees them soon

@@ -5,7 +5,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from modules.dart_sim.scene import PaintWall, SceneError, WallSpec, load_scene
+from shared.scene import PaintWall, SceneError, WallSpec, load_scene
 from shared.robot import fk, ik, load_robot
 
 

@@ -8,9 +8,9 @@ import pytest
 
 from modules.camera_tracker.config import load_config
 from modules.camera_tracker.tracker import Tracker
-from modules.dart_sim.camera import DepthCamera, camera_pose
-from modules.dart_sim.scene import CameraSpec, load_scene
-from modules.dart_sim.world import SimWorld
+from shared.sim.camera import DepthCamera, camera_pose
+from shared.scene import CameraSpec, load_scene
+from shared.sim.world import SimWorld
 from tests.support import ROOT
 
 CONFIGS = ROOT / "modules" / "camera_tracker" / "configs"

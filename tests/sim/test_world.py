@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from modules.dart_sim.world import CommandError, SimWorld
+from shared.sim.world import CommandError, SimWorld
 from shared.robot import fk
 
 from .conftest import config_near, settle

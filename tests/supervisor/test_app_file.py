@@ -8,8 +8,8 @@ from pathlib import Path
 import pytest
 from typer.testing import CliRunner
 
+from modules.cli import app as cgda
 from modules.supervisor.app import AppError, load_app, schema
-from shared.cli import app as cgda
 
 ROOT = Path(__file__).resolve().parents[2]
 

@@ -14,7 +14,7 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
 pytestmark = pytest.mark.timeout(40)
-CGDA = [sys.executable, "-c", "from shared.cli import main; main()"]
+CGDA = [sys.executable, "-c", "from modules.cli import main; main()"]
 
 
 def statuses(client) -> dict[str, dict]:

@@ -4,8 +4,8 @@ from __future__ import annotations
 import numpy as np
 
 from modules.camera_tracker.config import TrackerConfig
-from modules.dart_sim.camera import DepthCamera, Primitive
-from modules.dart_sim.scene import CameraSpec
+from shared.sim.camera import DepthCamera, Primitive
+from shared.scene import CameraSpec
 
 YELLOW, RED, GREEN, GREY, BLUE = (255, 220, 0), (220, 0, 0), (0, 200, 0), (200, 200, 200), (0, 0, 255)
 CAMERA = CameraSpec(position=(0.0, 0.0, 0.8))     # looks along root +x from 0.8 m up

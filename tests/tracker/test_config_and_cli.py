@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from modules.camera_tracker.config import ConfigError, load_config
-from modules.dart_sim.camera import Primitive
+from shared.sim.camera import Primitive
 
 from .rendered import YELLOW, camera, pose
 
@@ -56,7 +56,7 @@ def _video(path: Path, xs: list[float]) -> None:
 
 
 def _cgda(*args: str) -> subprocess.CompletedProcess[str]:
-    return subprocess.run([sys.executable, "-c", "from shared.cli import main; main()", *args], cwd=ROOT,
+    return subprocess.run([sys.executable, "-c", "from modules.cli import main; main()", *args], cwd=ROOT,
                           capture_output=True, text=True, timeout=60)
 
 

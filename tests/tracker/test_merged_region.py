@@ -6,7 +6,7 @@ import pytest
 
 from modules.camera_tracker.config import TrackerConfig
 from modules.camera_tracker.tracker import Tracker
-from modules.dart_sim.camera import Primitive
+from shared.sim.camera import Primitive
 
 from .rendered import BLUE_HSV, camera, config, pose, wall
 

@@ -6,8 +6,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from modules.dart_sim.camera import Primitive
-from shared.bus import messages as msg
+from shared.sim.camera import Primitive
+from shared.contracts.camera import Image
+from shared.contracts.tracker import Features
 from tests.support import wait_until
 
 from .rendered import YELLOW, YELLOW_HSV, camera, config, pose
@@ -15,10 +16,10 @@ from .rendered import YELLOW, YELLOW_HSV, camera, config, pose
 pytestmark = pytest.mark.timeout(60)
 
 
-def _images(rgb: np.ndarray, depth: np.ndarray, stamp: float) -> tuple[msg.Image, msg.Image]:
+def _images(rgb: np.ndarray, depth: np.ndarray, stamp: float) -> tuple[Image, Image]:
     h, w = depth.shape
-    return (msg.Image(width=w, height=h, encoding="rgb8", data=rgb, stamp=stamp, frame="xtion"),
-            msg.Image(width=w, height=h, encoding="mono16", data=depth, stamp=stamp, frame="xtion"))
+    return (Image(width=w, height=h, encoding="rgb8", data=rgb, stamp=stamp, frame="xtion"),
+            Image(width=w, height=h, encoding="mono16", data=depth, stamp=stamp, frame="xtion"))
 
 
 def test_module_tracks_bus_frames_with_their_stamps_and_survives_bad_ones(bus, tmp_path: Path) -> None:
@@ -28,14 +29,14 @@ def test_module_tracks_bus_frames_with_their_stamps_and_survives_bad_ones(bus, t
     bus.spawn("-m", "modules.camera_tracker", "--tracker", str(tmp_path / "t.yaml"), "--debug-every", "1",
               name="camera_tracker")
     node = bus.node()
-    rgb_pub = node.publisher("teoSim/xtion/rgb", msg.Image, latched=False)
-    depth_pub = node.publisher("teoSim/xtion/depth", msg.Image, latched=False)
-    feats = node.subscriber("tracker/marker/features", msg.Features, depth=16, latched=False)
-    debug = node.subscriber("tracker/debug", msg.Image, latched=False)
+    rgb_pub = node.publisher("teoSim/xtion/rgb", Image, latched=False)
+    depth_pub = node.publisher("teoSim/xtion/depth", Image, latched=False)
+    feats = node.subscriber("tracker/marker/features", Features, depth=16, latched=False)
+    debug = node.subscriber("tracker/debug", Image, latched=False)
     assert rgb_pub.wait_matching(5) and depth_pub.wait_matching(5)
     rpc = node.client("camera_tracker/rpc")
 
-    def send(rgb_img: msg.Image, depth_img: msg.Image) -> None:
+    def send(rgb_img: Image, depth_img: Image) -> None:
         rgb_pub.put(rgb_img)
         depth_pub.put(depth_img)
 
@@ -56,9 +57,9 @@ def test_module_tracks_bus_frames_with_their_stamps_and_survives_bad_ones(bus, t
     # a corrupt colour image, a depth image of the wrong size, and bytes that are not a message, one
     # at a time: megabyte frames sent in a burst may be dropped by Zenoh, as a camera stream may be
     good_rgb, good_depth = _images(rgb, depth, 102.0)
-    send(msg.Image(width=640, height=480, encoding="rgb8", data=rgb[:10], stamp=102.0), good_depth)
+    send(Image(width=640, height=480, encoding="rgb8", data=rgb[:10], stamp=102.0), good_depth)
     assert wait_until(lambda: rpc.call("status")["bad_frames"] == 1, 5)
-    send(_images(rgb, depth, 103.0)[0], msg.Image(width=320, height=240, encoding="mono16",
+    send(_images(rgb, depth, 103.0)[0], Image(width=320, height=240, encoding="mono16",
                                                    data=depth[::2, ::2].copy(), stamp=103.0))
     assert wait_until(lambda: rpc.call("status")["bad_frames"] == 2, 5)
     node.session.put("teoSim/xtion/rgb", b"\x93garbage", encoding="application/msgpack;cgda.Image/1")
@@ -93,8 +94,8 @@ def test_module_tracks_an_image_folder_and_ends_with_it(bus, tmp_path: Path) -> 
     (tmp_path / "t.yaml").write_text("camera: {depth: false}\nobjects: [{name: ball, colour: {hsv: "
                                      "[{lo: [20, 150, 150], hi: [35, 255, 255]}]}, features: [u]}]\n")
     node = bus.node()
-    got: list[msg.Features] = []
-    node.subscriber("tracker/ball/features", msg.Features, latched=False, on_message=got.append)
+    got: list[Features] = []
+    node.subscriber("tracker/ball/features", Features, latched=False, on_message=got.append)
     proc = bus.spawn("-m", "modules.camera_tracker", "--tracker", str(tmp_path / "t.yaml"), "--source",
                      str(tmp_path / "frames"), "--fps", "10")
     assert proc.wait(timeout=20) == 0

@@ -9,9 +9,9 @@ import pytest
 
 from modules.camera_tracker.config import TrackerConfig, load_config
 from modules.camera_tracker.tracker import Tracker
-from modules.dart_sim.camera import DepthCamera
-from modules.dart_sim.scene import load_scene
-from modules.dart_sim.world import SimWorld
+from shared.sim.camera import DepthCamera
+from shared.scene import load_scene
+from shared.sim.world import SimWorld
 from shared.robot import load_robot
 
 ROOT = Path(__file__).resolve().parents[2]

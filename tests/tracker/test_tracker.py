@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from modules.camera_tracker.tracker import FrameError, Tracker
-from modules.dart_sim.camera import Primitive
+from shared.sim.camera import Primitive
 
 from .rendered import (BLUE_HSV, GREEN, GREEN_HSV, GREY_HSV, RED, YELLOW, YELLOW_HSV, camera, config, pose,
                        wall)

@@ -1,32 +1,28 @@
 """The one small interface every hardware back end offers, in joint units (deg, deg/s, N·m).
 
-Like python-can's `BusABC`: the control board talks to `Backend` only, and `make_backend(kind)`
-picks the implementation (`sim`, `can`), so the same board runs on the simulator and the robot.
-Conversion to drive units lives inside each back end. Every back end refuses (raises) commands
-outside a joint's limits or addressed to a faulted joint, so nothing out of range reaches a motor
-even if a caller forgets to check.
+Like python-can's `BusABC`: the control board talks to `Backend` only, and the registry
+(`registry.py`: back ends by name, with their parameters) picks the implementation (`sim`,
+`can`), so the same board runs on the simulator and the robot. Each back end builds itself for
+one part (`for_part`), wiring what it needs from its parameters; conversion to drive units
+lives inside each back end. Every back end refuses (raises) commands outside a joint's limits
+or addressed to a faulted joint, so nothing out of range reaches a motor even if a caller
+forgets to check.
 """
 from __future__ import annotations
 
-import enum
-import importlib
+import contextlib
 from abc import ABC, abstractmethod
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from shared.robot.model import Joint
+from shared.contracts.board import Mode
+from shared.robot.model import Joint, Part
 
-
-class Mode(str, enum.Enum):
-    """Control modes of TEO's control boards (YARP vocab names)."""
-    POS = "pos"     # point-to-point with reference speed and acceleration
-    VEL = "vel"     # velocity (deg/s)
-    POSD = "posd"   # streamed positions (deg)
-    TORQ = "torq"   # joint torque (N·m)
-    IDL = "idl"     # idle: no control action
+if TYPE_CHECKING:
+    from shared.bus import Node
 
 
 class BackendError(RuntimeError):
@@ -52,6 +48,17 @@ class JointReading:
     faults: dict[int, str] = field(default_factory=dict)
 
 
+@dataclass(frozen=True)
+class PartContext:
+    """What the controller manager offers a back end building itself for one part: the part, its
+    bus node and key prefix, and an exit stack for what must run beside the back end (emulated
+    drives), closed after the part's board."""
+    part: Part
+    node: Node
+    prefix: str
+    resources: contextlib.ExitStack
+
+
 class Backend(ABC):
     """Hardware of one part (e.g. leftArm). Open once, then read/write from one control thread."""
 
@@ -64,6 +71,11 @@ class Backend(ABC):
         self.lower = np.array([j.lower for j in self.joints], dtype=float)
         self.upper = np.array([j.upper for j in self.joints], dtype=float)
         self.max_velocity = np.array([j.max_velocity for j in self.joints], dtype=float)
+
+    @classmethod
+    @abstractmethod
+    def for_part(cls, context: PartContext, **parameters: Any) -> Backend:
+        """This back end for `context.part`; `parameters` are its registry entry's, validated."""
 
     @property
     def dof(self) -> int:
@@ -148,23 +160,3 @@ class Backend(ABC):
     def __exit__(self, *exc: object) -> None:
         self.close()
 
-
-# kind -> "module:Class", imported on first use so `can` needs no Zenoh and `sim` no CAN stack.
-_REGISTRY: dict[str, str] = {
-    "sim": "modules.controller_manager.backends.sim:SimBackend",
-    "can": "modules.controller_manager.backends.can:CanBackend",
-}
-
-
-def register_backend(kind: str, target: str) -> None:
-    """Make `make_backend(kind)` build `target` ("package.module:Class")."""
-    _REGISTRY[kind] = target
-
-
-def make_backend(kind: str, joints: Sequence[Joint], **cfg: Any) -> Backend:
-    """Build a back end of `kind` for `joints`, passing `cfg` (from the app/config file)."""
-    try:
-        module, cls = _REGISTRY[kind].split(":")
-    except KeyError:
-        raise ValueError(f"unknown back end {kind!r}; known: {sorted(_REGISTRY)}") from None
-    return getattr(importlib.import_module(module), cls)(joints, **cfg)

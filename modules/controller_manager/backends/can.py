@@ -23,6 +23,7 @@ import logging
 import struct
 import threading
 import time
+import uuid
 from collections import Counter
 from collections.abc import Mapping, Sequence
 from typing import Any
@@ -32,7 +33,9 @@ import numpy as np
 from canopen.profiles.p402 import State402
 
 from modules.controller_manager import ipos
-from modules.controller_manager.backends.base import Backend, BackendError, FaultError, JointReading, Mode
+from modules.controller_manager.backends.base import Backend, BackendError, FaultError, JointReading, PartContext
+from modules.controller_manager.emulated_drive import EmulatedDrives
+from shared.contracts.board import Mode
 from shared.robot.model import Joint
 
 log = logging.getLogger(__name__)
@@ -105,6 +108,24 @@ class CanBackend(Backend):
         self._state_lock = threading.Lock()
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
+
+    @classmethod
+    def for_part(cls, context: PartContext, *, interface: str, channel: dict[str, str], bitrate: int,
+                 sync_period: float, emulate: bool) -> CanBackend:
+        """The part's drives on `channel[part]`; with `emulate`, on emulated drives on a virtual bus
+        of their own in this process (python-can's virtual bus does not cross processes), kept
+        running until `context.resources` closes."""
+        if not log.isEnabledFor(logging.DEBUG):
+            logging.getLogger("canopen").setLevel(logging.WARNING)   # one INFO line per NMT/PDO step
+        part = context.part
+        if emulate:
+            interface, bus = "virtual", f"emulated-{part.name}-{uuid.uuid4().hex[:8]}"
+            context.resources.enter_context(EmulatedDrives([j.drive.can_id for j in part.joints], channel=bus))
+        elif part.name in channel:
+            bus = channel[part.name]
+        else:
+            raise ValueError(f"no CAN channel for part {part.name}; give --channel {part.name}=can3")
+        return cls(part.joints, interface=interface, channel=bus, bitrate=bitrate, sync_period=sync_period)
 
     # -- set-up -----------------------------------------------------------------------------
     def open(self) -> None:

@@ -15,12 +15,15 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from modules.controller_manager.backends.base import Backend, BackendError, JointReading, Mode
+from modules.controller_manager.backends.base import Backend, BackendError, JointReading, PartContext
 from modules.controller_manager.profile import trapezoid_step
-from shared.bus import Node, join, messages as msg
+from shared.bus import Node
+from shared.contracts import keys
+from shared.contracts.board import JointCommand, JointState, Mode
 from shared.robot.model import Joint
 
-HW_MODE = {Mode.POS: "pos", Mode.POSD: "pos", Mode.VEL: "vel", Mode.TORQ: "torq", Mode.IDL: "torq"}
+HW_MODE = {Mode.POS: Mode.POS, Mode.POSD: Mode.POS, Mode.VEL: Mode.VEL, Mode.TORQ: Mode.TORQ, Mode.IDL: Mode.TORQ}
+"""The hardware mode (one of HW_MODES) each board mode is built on."""
 
 
 class SimBackend(Backend):
@@ -33,7 +36,7 @@ class SimBackend(Backend):
                  open_timeout: float = 10.0) -> None:
         super().__init__(joints)
         self.node, self.part = node, part
-        self.state_key, self.setpoint_key = join(prefix, "hw", part, "state"), join(prefix, "hw", part, "setpoint")
+        self.state_key, self.setpoint_key = keys.hw_state(prefix, part), keys.hw_setpoint(prefix, part)
         self.state_timeout, self.open_timeout = state_timeout, open_timeout
         self.modes = [Mode.POS] * self.dof
         self.ref_speed = np.full(self.dof, float(ref_speed))
@@ -47,9 +50,15 @@ class SimBackend(Backend):
         self._sub = None
         self._pub = None
 
+    @classmethod
+    def for_part(cls, context: PartContext, *, hw_prefix: str | None) -> SimBackend:
+        """The part's hardware keys under `hw_prefix` (the simulator's prefix; the manager's own if None)."""
+        return cls(context.part.joints, node=context.node, part=context.part.name,
+                   prefix=hw_prefix or context.prefix)
+
     def open(self) -> None:
-        self._sub = self.node.subscriber(self.state_key, msg.JointState, depth=1, on_message=self._on_state)
-        self._pub = self.node.publisher(self.setpoint_key, msg.JointCommand, latched=False)
+        self._sub = self.node.subscriber(self.state_key, JointState, depth=1, on_message=self._on_state)
+        self._pub = self.node.publisher(self.setpoint_key, JointCommand, latched=False)
         deadline = time.monotonic() + self.open_timeout
         while self._sub.latest() is None:
             if time.monotonic() > deadline:
@@ -65,11 +74,11 @@ class SimBackend(Backend):
             self._profile_target = self._profile_pos.copy()
         self._send("pos", self._profile_pos, list(range(self.dof)))
 
-    def _on_state(self, state: msg.JointState) -> None:
+    def _on_state(self, state: JointState) -> None:
         if len(state.position) == self.dof and np.all(np.isfinite(state.position)):
             self._received_at = time.monotonic()
 
-    def _state(self) -> msg.JointState:
+    def _state(self) -> JointState:
         state = self._sub.latest() if self._sub else None
         if state is None:
             raise BackendError(f"{self.state_key}: back end not open")
@@ -120,10 +129,10 @@ class SimBackend(Backend):
         if not self.faults():
             self._send("pos", values, active)
 
-    def _send(self, hw_mode: str, values: Sequence[float] | np.ndarray, joints: list[int]) -> None:
+    def _send(self, hw_mode: Mode, values: Sequence[float] | np.ndarray, joints: list[int]) -> None:
         if self._pub is None:
             raise BackendError(f"{self.setpoint_key}: back end not open")
-        self._pub.put(msg.JointCommand(mode=hw_mode, values=np.asarray(values, float), joints=joints,
+        self._pub.put(JointCommand(mode=hw_mode, values=np.asarray(values, float), joints=joints,
                                        stamp=time.time()))
 
     def set_ref_speed(self, j: int, speed: float) -> None:

@@ -16,7 +16,6 @@ from typing import Iterator
 import typer
 
 from shared.bus import BusSettings, Node
-from shared.bus.settings import split_endpoints
 
 CONNECT_TIMEOUT = 3.0
 """Seconds a tool waits for the router before it says so and exits 2."""
@@ -31,12 +30,7 @@ class Outcome(IntEnum):
 
 def client_settings(connect: str | None, namespace: str | None) -> BusSettings:
     """The CGDA_* environment, overridden by the tool's --connect / --namespace flags."""
-    settings = BusSettings.from_env()
-    if connect:
-        settings = replace(settings, connect=tuple(split_endpoints(connect)))
-    if namespace:
-        settings = replace(settings, namespace=namespace)
-    return replace(settings, connect_timeout=CONNECT_TIMEOUT)
+    return replace(BusSettings.from_flags(connect=connect, namespace=namespace), connect_timeout=CONNECT_TIMEOUT)
 
 
 def fail(text: str, code: int) -> typer.Exit:

@@ -15,7 +15,7 @@ from pydantic import Field, field_validator
 from shared.camera import Intrinsics
 from shared.yamlfile import Spec, YamlFileError, read_yaml, validate
 
-SCENES_DIR = Path(__file__).resolve().parents[2] / "apps" / "scenes"
+SCENES_DIR = Path(__file__).resolve().parents[1] / "apps" / "scenes"
 
 Vec3 = tuple[float, float, float]
 Colour = tuple[Annotated[int, Field(ge=0, le=255)], Annotated[int, Field(ge=0, le=255)],

@@ -19,13 +19,13 @@ import dartpy as dart
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from shared.contracts.board import HW_MODES
 from shared.robot.model import Part, Robot
 
 from .camera import Primitive
 from .rollout import Snapshot
-from .scene import ObjectSpec, PaintWall, SceneSpec
+from shared.scene import ObjectSpec, PaintWall, SceneSpec
 
-MODES = ("pos", "vel", "torq")
 CONTROL_STEPS = 5          # DART steps per position-servo update and paint check (5 ms at dt = 1 ms)
 _SHAPES = {"BoxShape": "box", "SphereShape": "sphere", "CylinderShape": "cylinder"}
 
@@ -208,8 +208,8 @@ class SimWorld:
     def command(self, name: str, mode: str, values: np.ndarray, joints: list[int] | None = None) -> None:
         """A drive setpoint: `pos` deg, `vel` deg/s or `torq` N·m for `joints` (all when None)."""
         d = self.part(name)
-        if mode not in MODES:
-            raise CommandError(f"{name}: unknown mode {mode!r}; modes: {', '.join(MODES)}")
+        if mode not in HW_MODES:
+            raise CommandError(f"{name}: unknown mode {mode!r}; modes: {', '.join(HW_MODES)}")
         idx = np.arange(d.part.dof) if joints is None else np.asarray(joints)
         values = np.asarray(values, float).reshape(-1)
         if idx.ndim != 1 or idx.size == 0 or not np.issubdtype(idx.dtype, np.integer) \

@@ -16,7 +16,7 @@ from typing import Literal
 
 import numpy as np
 
-from .scene import CameraSpec
+from shared.scene import CameraSpec
 
 # optical frame (x right, y down, z forward) expressed in the root frame (x forward, z up)
 _OPTICAL = np.array([[0.0, 0.0, 1.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]])

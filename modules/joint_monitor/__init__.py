@@ -1,0 +1,1 @@
+"""The example module to copy: a control board's joint speeds, published and remembered at their peak."""

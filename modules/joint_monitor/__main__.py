@@ -1,0 +1,3 @@
+from modules.joint_monitor.module import JointMonitor
+
+raise SystemExit(JointMonitor.main())

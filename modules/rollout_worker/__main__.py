@@ -1,0 +1,3 @@
+from modules.rollout_worker.module import RolloutWorker
+
+raise SystemExit(RolloutWorker.main())
