@@ -38,6 +38,7 @@ COMMANDS: tuple[tuple[str, str, str], ...] = (
     ("plan", "Drive the CGDA planner: execute, learn, job, cancel.", "modules.cgda_planner.cli:plan"),
     ("track", "Run the camera tracker on a video or image folder and print the features of every frame.",
      "modules.camera_tracker.cli:track"),
+    ("schema", "Message schemas: their fields, types and units.", "shared.contracts.cli:schema"),
 )
 """(name, help line, "package.module:attr" of a typer command function or a typer.Typer group)."""
 

@@ -4,6 +4,20 @@ RPC → interrupt → close.
 A module subclass holds only its own logic; the session, presence, the `<name>/rpc` vocabulary
 with `help` / `status` / `quit`, signals and logging live here. SIGINT or SIGTERM, or `quit`
 over RPC, end `main()` within one period plus close time (well under a second for a sane update).
+
+Which thread runs what:
+- `add_arguments`, `configure`, `update` (every `period` s), `interrupt` and `close` run on the
+  main thread, in that order; `<name>/rpc` and `@alive/<name>` appear only after `configure`, so
+  "alive" means configured and serving;
+- a subscriber's `on_message` callback runs on zenoh-python's thread for that subscriber, once per
+  sample: keep it short and never block it (a `Subscriber` without a callback queues samples for
+  `update` to read instead);
+- RPC handlers run on one worker thread per served key, so a slow command on one key never holds
+  up another key; state they share with `update` is replaced whole or guarded by a lock.
+
+Exit code: 0 after a clean stop, 1 when `configure` raised, 2 when the router cannot be reached;
+a module that ends on its own with a result sets `self.exit_code` and calls `self.stop()` (the
+planner's `--exit` returns its job's code this way).
 """
 from __future__ import annotations
 
@@ -35,6 +49,7 @@ class Module:
         self.log = logging.getLogger(self.name)
         self.vocabulary = Vocabulary(status=self._status)
         self.updates = 0
+        self.exit_code = 0
         self._stop = threading.Event()
 
     # -- hooks a module overrides --------------------------------------------------------------
@@ -129,7 +144,7 @@ class Module:
             self.close()
             self.node.close()
             self.log.info("closed")
-        return 0
+        return self.exit_code
 
     def _loop(self) -> None:
         next_t = time.monotonic()

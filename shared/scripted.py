@@ -79,14 +79,14 @@ def _min_jerk(s: np.ndarray) -> np.ndarray:
     return 10 * s**3 - 15 * s**4 + 6 * s**5
 
 
-def _samples(duration: float, rng: np.random.Generator, spread: float = 0.2) -> int:
-    """How many samples a repetition of about `duration` s takes; a person's vary by ±`spread`."""
-    return max(int(duration * rng.uniform(1 - spread, 1 + spread) * RATE), 10)
+def _samples(duration: float, rng: np.random.Generator) -> int:
+    """How many samples a repetition of about `duration` s takes; a person's vary by ±20 %."""
+    return max(int(duration * rng.uniform(0.8, 1.2) * RATE), 10)
 
 
 def _progress(n: int, rng: np.random.Generator) -> np.ndarray:
     """0 → 1 over n samples: minimum-jerk, warped so the speed peaks earlier or later each time."""
-    return _min_jerk(np.linspace(0.0, 1.0, n) ** rng.uniform(0.85, 1.18))
+    return _min_jerk(np.linspace(0.0, 1.0, n) ** rng.uniform(0.93, 1.07))
 
 
 def _place(centre: Sequence[float], rng: np.random.Generator) -> np.ndarray:
@@ -134,16 +134,18 @@ def move(rng: np.random.Generator, bad: bool = False, duration: float = 5.0,
 
 def paint(rng: np.random.Generator, bad: bool = False, duration: float = 5.0, wall: WallSpec = PATCH,
           order: Sequence[int] | None = None) -> Demonstration:
-    """`duration` is cut into one beat per square of `order` (default: row by row, each row the other way).
+    """`duration` is cut into one beat per square of `order` (default: row by row, each row the other
+    way); a person keeps the beat within ±5 %.
 
     The recording starts on the first square; square k turns painted a little (~1 % of a beat)
     after beat k starts: the marker presses from twice the paint radius off the wall onto the
-    square's centre, reaching the radius at mid-press, so the interval means of a generalization
-    with one interval per beat are whole numbers of squares. A person keeps the beat within ±5 %.
+    square's centre, so it reaches the radius at mid-press, and the interval means of a
+    generalization with one interval per beat are whole numbers of squares.
     """
     centres = PaintWall(wall).centres
     if order is None:
-        order = [r * wall.cols + (c if r % 2 == 0 else wall.cols - 1 - c) for r in range(wall.rows) for c in range(wall.cols)]
+        order = [r * wall.cols + (c if r % 2 == 0 else wall.cols - 1 - c)
+                 for r in range(wall.rows) for c in range(wall.cols)]
     n = len(order)
     length = max(duration * rng.uniform(0.95, 1.05), 10 / RATE)
     beat = length / n
@@ -158,11 +160,15 @@ def paint(rng: np.random.Generator, bad: bool = False, duration: float = 5.0, wa
             keys += [(when[k] - 0.125 * beat, on - off), (when[k] + 0.125 * beat, on)]
         keys += [(when[k] + 0.375 * beat, on), (when[k] + 0.625 * beat, on - off)]
     keys.append((length, keys[-1][1]))
-    t = np.arange(int(length * RATE) + 1) / RATE
+    return _held("paint", {"marker": _via(keys, np.arange(int(length * RATE) + 1) / RATE)}, rng, bad)
+
+
+def _via(keys: list[tuple[float, np.ndarray]], t: np.ndarray) -> np.ndarray:
+    """Positions at `t` moving minimum-jerk from each key (time, position) to the next."""
     times, points = np.array([k[0] for k in keys]), np.array([k[1] for k in keys])
     segment = np.clip(np.searchsorted(times, t, side="right") - 1, 0, len(times) - 2)
     u = _min_jerk(np.clip((t - times[segment]) / (times[segment + 1] - times[segment]), 0.0, 1.0))[:, None]
-    return _held("paint", {"marker": points[segment] + u * (points[segment + 1] - points[segment])}, rng, bad)
+    return points[segment] + u * (points[segment + 1] - points[segment])
 
 
 def rotate(rng: np.random.Generator, bad: bool = False, duration: float = 5.0, at: Sequence[float] = BAR,
@@ -194,7 +200,8 @@ def blocks(rng: np.random.Generator, bad: bool = False, duration: float = 5.0, t
     t = np.arange(n)[:, None] / RATE
     freq, phase = rng.uniform(0.1, 0.4, 2), rng.uniform(0, 2 * np.pi, 2)
     wander = 0.375 * np.mean(table.reach) * np.sin(2 * np.pi * freq * t + phase)   # and the green one wanders
-    return _held("blocks", {"red": red_path, "green": start + np.column_stack([wander, np.zeros(n)])}, rng, bad)
+    return _held("blocks", {"red": red_path, "green": (start + red) / 2 + np.column_stack([wander, np.zeros(n)])},
+                 rng, bad)
 
 
 SCRIPTS: dict[str, Callable[..., Demonstration]] = {"clean": clean, "move": move, "paint": paint,

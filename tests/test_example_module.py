@@ -13,7 +13,8 @@ from typing import Iterator
 import numpy as np
 import pytest
 
-from modules.joint_monitor.module import JointSpeed, part_speed
+from modules.joint_monitor.module import JointSpeed
+from shared.contracts.keys import part_speed
 from shared.bus import BusSettings, Node, free_endpoint
 from shared.contracts import keys
 from shared.contracts.board import BoardClient, JointState

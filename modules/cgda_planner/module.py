@@ -85,7 +85,6 @@ class Planner(Module):
         self.runs = args.runs
         self.robot = load_robot(args.robot)
         self.wall = load_scene(args.scene).wall
-        self.exit_code = 0
         self._job: Job | None = None
         self._thread: threading.Thread | None = None
         self._lock = threading.Lock()
@@ -258,7 +257,3 @@ class Planner(Module):
     def close(self) -> None:
         if self._thread is not None:
             self._thread.join(timeout=5.0)
-
-    def run(self, args: argparse.Namespace) -> int:
-        code = super().run(args)
-        return code or self.exit_code

@@ -1,6 +1,6 @@
 """`cgda echo KEY`: prints the samples on a key, decoded by the schema their encoding names.
 
-A registered schema (shared.bus.codec.registered()) is decoded and validated as its Struct; other
+A schema on the wire (shared.contracts.schemas()) is decoded and validated as its Struct; other
 msgpack is shown as plain values (array maps rebuilt), text as text, anything else as bytes.
 A sample that does not decode is reported on stderr and the echo goes on.
 """
@@ -18,6 +18,7 @@ import zenoh.ext as zext
 
 from shared.bus import codec
 from shared.bus.codec import MSGPACK, DecodeError, Header
+from shared.contracts import schemas
 
 _ARRAY_KEYS = {"dtype", "shape", "data"}
 _TEXT = ("text/", "zenoh/string")
@@ -48,7 +49,7 @@ def decode_sample(key: str, encoding: str, payload: bytes, attachment: bytes | N
     header = Header.unpack(attachment)
     if encoding.startswith(MSGPACK):
         schema = encoding.partition(";")[2]
-        cls = codec.registered().get(schema)
+        cls = schemas().get(schema)
         if cls is not None:
             return Decoded(key, schema, codec.decode(payload, cls, encoding, where=key), header)
         try:

@@ -17,6 +17,7 @@ import numpy as np
 
 from modules.console.echo import render_fields
 from shared.bus import Node, WordsError, codec, parse_words
+from shared.contracts import schemas
 
 _LITERALS: dict[str, Any] = {"true": True, "false": False, "null": None}
 
@@ -27,7 +28,7 @@ class FieldError(ValueError):
 
 def find_schema(name: str) -> type[msgspec.Struct]:
     """`cgda.JointCommand/1`, or `cgda.JointCommand` for its newest version."""
-    known = codec.registered()
+    known = schemas()
     if name in known:
         return known[name]
     versions = sorted(((int(s.rpartition("/")[2]), cls) for s, cls in known.items()

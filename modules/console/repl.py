@@ -84,13 +84,13 @@ class VocabularyCompleter(Completer):
     one-letter word or one with brackets, `|`, `=`, `…`); a placeholder `a|b|c` offers its choices.
     """
 
-    def __init__(self, rows: list[list[str]] | None = None) -> None:
-        self.rows: list[list[str]] = rows or []
+    def __init__(self, rows: list[list[Any]] | None = None) -> None:
+        self.rows: list[list[Any]] = rows or []
 
     def candidates(self, typed: list[str], current: str) -> dict[str, str]:
         """Next-word candidates {word: description} after the words `typed`, starting with `current`."""
         found: dict[str, str] = {}
-        for usage, text in self.rows:
+        for usage, text, *_ in self.rows:
             words = usage.split()
             n = next((i for i, w in enumerate(words) if _is_placeholder(w)), len(words))
             command, args = words[:n], words[n:]

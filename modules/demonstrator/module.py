@@ -17,8 +17,7 @@ from shared.bus import RpcError, validate_chunk
 from shared.contracts import keys
 from shared.contracts.sim import SimClient
 from shared.module import Module
-
-from .actions import ACTIONS, RATE, Demonstration, demonstration
+from shared.scripted import ACTIONS, RATE, Demonstration, demonstrations
 
 
 class Demonstrator(Module):
@@ -44,7 +43,6 @@ class Demonstrator(Module):
         self.recorder = self.node.client(keys.module_rpc(validate_chunk(args.recorder, "recorder name")), timeout=5.0)
         self.rng = np.random.default_rng(args.seed)
         self.recorded: list[dict[str, Any]] = []
-        self.exit_code = 0
         self.sim.scene()                    # both must answer before anything moves
         self.recorder.call("status")
         self._script = self._run()
@@ -52,8 +50,7 @@ class Demonstrator(Module):
     def _run(self) -> Iterator[None]:
         """One step per update: a generator keeps the script readable and the module responsive."""
         a = self.args
-        for i in range(a.count):
-            demo = demonstration(a.action, self.rng, bad=i >= a.count - a.bad, duration=a.duration)
+        for i, demo in enumerate(demonstrations(a.action, a.count, self.rng, bad=a.bad, duration=a.duration)):
             self._pose(demo, 0)
             yield from self._wait(a.settle)
             folder = self.recorder.call("start")
@@ -89,6 +86,3 @@ class Demonstrator(Module):
 
     def status(self) -> dict[str, Any]:
         return {"action": self.args.action, "recorded": self.recorded}
-
-    def run(self, args: argparse.Namespace) -> int:
-        return super().run(args) or self.exit_code

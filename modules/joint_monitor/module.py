@@ -16,16 +16,11 @@ from typing import Annotated, Any
 import msgspec
 import numpy as np
 
-from shared.bus import RpcError, join, message
+from shared.bus import RpcError, message
 from shared.bus.codec import unit
 from shared.contracts import keys
 from shared.contracts.board import JointState
 from shared.module import Module
-
-
-def part_speed(prefix: str, part: str) -> str:
-    """`<prefix>/<part>/speed`, this module's key (a row of shared/contracts/keys.py's table)."""
-    return join(prefix, part, "speed")
 
 
 @message("cgda.JointSpeed", 1)
@@ -48,7 +43,7 @@ class JointMonitor(Module):
     def configure(self, args: argparse.Namespace) -> None:
         self.state_key = keys.part_state(self.prefix, args.part)
         self.last: JointSpeed | None = None    # replaced whole, never mutated: RPC reads it safely
-        self.speeds = self.node.publisher(part_speed(self.prefix, args.part), JointSpeed)
+        self.speeds = self.node.publisher(keys.part_speed(self.prefix, args.part), JointSpeed)
         self.states = self.node.subscriber(self.state_key, JointState, on_message=self.on_state)
         self.vocabulary.add("peak", self.peak, help="highest speed of each joint so far (deg/s)",
                             read=True)

@@ -27,6 +27,7 @@ import zenoh.ext as zext
 from modules.supervisor.app import SUPERVISOR_NAME, App, ModuleSpec
 from modules.supervisor.process import Console, ManagedProcess, become_subreaper, end_processes
 from shared.bus import BusSettings, Node, Presence, RpcError, Vocabulary
+from shared.contracts import keys
 
 BACKOFF_MAX = 30.0
 """Longest restart delay (s); a module that ran longer than this before failing starts the ladder again."""
@@ -151,7 +152,7 @@ class Supervisor:
             return 1
         try:
             self.presence = self.node.watch_presence()
-            self.node.serve(f"{SUPERVISOR_NAME}/rpc", self._vocabulary())
+            self.node.serve(keys.module_rpc(SUPERVISOR_NAME), self._vocabulary())
             ns = self.app.zenoh.namespace
             self.log.info("app %s: router on %s%s; attach with --connect %s%s; logs in %s", self.app.name,
                           self.app.zenoh.listen, f", namespace {ns}" if ns else "", self.app.zenoh.listen,

@@ -88,8 +88,8 @@ def describe(cls: type[msgspec.Struct]) -> list[FieldDoc]:
         if typing.get_origin(hint) is typing.Annotated:
             hint, *extras = typing.get_args(hint)
             meta = next((m for m in extras if isinstance(m, msgspec.Meta)), None)
-        default = "" if f.required else repr(f.default if f.default is not msgspec.NODEFAULT
-                                             else f.default_factory())
+        value = None if f.required else f.default if f.default is not msgspec.NODEFAULT else f.default_factory()
+        default = "" if f.required else repr(plain(value))
         docs.append(FieldDoc(f.name, _type_name(hint), (meta.extra or {}).get("unit", "") if meta else "",
                              default, (meta.description or "") if meta else ""))
     return docs

@@ -17,6 +17,7 @@ class RpcRequest(msgspec.Struct):
 
 @message("cgda.RpcReply", 1)
 class RpcReply(msgspec.Struct, kw_only=True):
+    """A command's result: `value` when `ok`, else the reason in `error` (YARP's [ok] / [fail])."""
     ok: bool
     value: Any = None
     error: str = ""

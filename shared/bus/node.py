@@ -20,7 +20,7 @@ import zenoh
 import zenoh.ext as zext
 
 from shared.bus import codec
-from shared.bus.codec import DecodeError, Header, decode, encode, encoding_of, pack_header
+from shared.bus.codec import DecodeError, Header, decode, encode, encoding_of, pack_header, schema_of
 from shared.bus.keys import alive_key, meta_key, validate_chunk, validate_key
 from shared.bus.messages import RpcReply, RpcRequest
 from shared.bus.rpc import NoAnswer, RpcError, Vocabulary
@@ -31,6 +31,8 @@ T = TypeVar("T", bound=msgspec.Struct)
 R = TypeVar("R", bound=msgspec.Struct)
 _TEXT_ENCODINGS = ("text/plain", "zenoh/string")
 _REPLY_ENCODING = zenoh.Encoding(encoding_of(RpcReply))
+META_VERSION = 2
+"""The `@meta/<name>` reply's format: 2 added `meta` and `schemas` (kind → key → schema)."""
 
 
 class Received(Generic[T]):
@@ -236,7 +238,7 @@ class Node:
         self.settings = settings or BusSettings.from_env()
         self.log = logging.getLogger(name)
         self.session = open_session(self.settings)
-        self.keys: dict[str, set[str]] = {"pub": set(), "sub": set(), "rpc": set()}
+        self.keys: dict[str, dict[str, str]] = {"pub": {}, "sub": {}, "rpc": {}}   # kind → key → schema
         self._closers: list[Callable[[], None]] = []
         self._workers: list[threading.Thread] = []
         self._queriers: dict[tuple[str, float], zenoh.Querier] = {}
@@ -250,18 +252,18 @@ class Node:
 
     # -- streams -------------------------------------------------------------------------------
     def publisher(self, key: str, cls: type[T], latched: bool = True, express: bool = True) -> Publisher[T]:
-        self.keys["pub"].add(validate_key(key))
+        self.keys["pub"][validate_key(key)] = schema_of(cls)
         return Publisher(self, key, cls, latched, express)
 
     def subscriber(self, key: str, cls: type[T], depth: int = 8,
                    on_message: Callable[[T], None] | None = None, latched: bool = True) -> Subscriber[T]:
-        self.keys["sub"].add(validate_key(key))
+        self.keys["sub"][validate_key(key)] = schema_of(cls)
         return Subscriber(self, key, cls, depth, on_message, latched)
 
     # -- RPC -----------------------------------------------------------------------------------
     def serve(self, key: str, vocabulary: Vocabulary) -> None:
         """Answers word commands on `key` from `vocabulary` (msgpack RpcRequest, or plain text)."""
-        self.keys["rpc"].add(validate_key(key))
+        self.keys["rpc"][validate_key(key)] = schema_of(RpcRequest)
         warn = BurstLog(self.log)
 
         def handle(query: zenoh.Query) -> None:
@@ -290,7 +292,7 @@ class Node:
 
     def serve_typed(self, key: str, request_cls: type[T], handler: Callable[[T], msgspec.Struct]) -> None:
         """Answers typed requests (e.g. a rollout batch) with a typed reply; errors become reply_err."""
-        self.keys["rpc"].add(validate_key(key))
+        self.keys["rpc"][validate_key(key)] = schema_of(request_cls)
 
         def handle(query: zenoh.Query) -> None:
             try:
@@ -358,7 +360,8 @@ class Node:
 
     def _reply_meta(self, query: zenoh.Query) -> None:
         info = {"name": self.name, "pid": os.getpid(), "host": socket.gethostname(),
-                "started": self._started, "keys": {k: sorted(v) for k, v in self.keys.items()}}
+                "started": self._started, "meta": META_VERSION, "keys": {k: sorted(v) for k, v in self.keys.items()},
+                "schemas": {k: dict(sorted(v.items())) for k, v in self.keys.items()}}
         query.reply(meta_key(self.name), codec.pack(info), encoding="application/msgpack")
 
     def live_modules(self, timeout: float = 1.0) -> dict[str, dict[str, Any]]:

@@ -72,7 +72,7 @@ class Vocabulary:
     def __init__(self, status: Callable[[], dict[str, Any]]) -> None:
         self._commands: dict[tuple[str, ...], Command] = {}
         self._longest = 0
-        self.add("help", self.help, help="every command: [usage, description, {access, timeout, max_bytes}]",
+        self.add("help", self.help, help="this list, with each command's access, timeout and request limit",
                  read=True)
         self.add("status", status, help="state and counters", read=True)
 

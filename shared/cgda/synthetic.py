@@ -76,7 +76,8 @@ ACTIONS = ("MOVE", "ROTATE", "CLEAN", "PAINT")
 
 
 def _painted(marker: np.ndarray, wall: WallSpec) -> tuple[np.ndarray, np.ndarray]:
-    """The paint the marker leaves on `wall`: its centroid (T, 3) and area (T,) in m²."""
+    """The paint the marker leaves on `wall`: its centroid (T, 3) and area (T,) in m² (before any,
+    the wall's centre and 0)."""
     paint = PaintWall(wall)
     counts = np.rint(paint.paint_path(marker) / 100 * len(paint.centres)).astype(int)
     centroid = np.array([paint.centres[paint.order[:c] if c else slice(None)].mean(axis=0) for c in counts])
@@ -87,15 +88,17 @@ def action_features(d: scripted.Demonstration) -> np.ndarray:
     """Table 7.2's features of what a repetition changes, as the head camera sees it: position (mm),
     apparent area (px, from its depth), colour (OpenCV's HSV), angle on screen. PAINT changes the
     paint on the patch (its area grows, in the paint's colour); the others move one object."""
+    angle = np.zeros(len(d.t))
     if d.action == "paint":
         position, face = _painted(d.paths["marker"], scripted.PATCH)
         colour = scripted.PATCH.painted_colour
     else:
         ((name, position),) = d.paths.items()
         colour, face = OBJECTS[name]
+        if name in d.rpy:
+            angle = scripted.seen_angle(d.rpy[name])
     depth = (position - scripted.CAMERA) @ scripted.view_axis()
     h, s, v = colorsys.rgb_to_hsv(*(c / 255 for c in colour))
-    angle = scripted.seen_angle(d.rpy[name]) if d.rpy else np.zeros(len(d.t))
     return np.column_stack([1000.0 * position, FOCAL_PX**2 * face / depth**2,
                             np.tile([180 * h, 255 * s, 255 * v], (len(d.t), 1)), angle])
 

@@ -12,10 +12,9 @@ from dataclasses import dataclass
 
 from shared.bus.keys import alive_key, join, meta_key
 
-__all__ = ["KeySpec", "TABLE", "alive_key", "meta_key", "module_rpc", "part_state", "part_command",
-           "part_rpc", "cartesian_rpc", "hw_state", "hw_setpoint", "sim_rpc", "scene_state", "camera",
-           "rollout", "rollout_worker", "rollout_workers_pattern", "tracker_features", "tracker_debug",
-           "PLANNER_RPC", "PLANNER_PROGRESS", "SUPERVISOR_RPC"]
+__all__ = ["KeySpec", "TABLE", "alive_key", "meta_key", "module_rpc", "part_state", "part_command", "part_rpc",
+           "cartesian_rpc", "part_speed", "hw_state", "hw_setpoint", "sim_rpc", "scene_state", "camera", "rollout",
+           "rollout_worker", "tracker_features", "tracker_debug", "PLANNER_RPC", "PLANNER_PROGRESS"]
 
 
 # -- a module's own -------------------------------------------------------------------------------
@@ -39,6 +38,11 @@ def part_rpc(prefix: str, part: str) -> str:
 
 def cartesian_rpc(prefix: str, part: str) -> str:
     return join(prefix, part, "CartesianControl", "rpc")
+
+
+def part_speed(prefix: str, part: str) -> str:
+    """The example module's derived key (modules/joint_monitor)."""
+    return join(prefix, part, "speed")
 
 
 # -- hardware (the simulator, or the drives under the controller manager) -------------------------
@@ -78,10 +82,6 @@ def rollout_worker(prefix: str, worker: str) -> str:
     return join(prefix, "rollout", worker)
 
 
-def rollout_workers_pattern(prefix: str) -> str:
-    return join(prefix, "rollout", "*")
-
-
 # -- tracker --------------------------------------------------------------------------------------
 def tracker_features(obj: str) -> str:
     """`obj` may be `*`: every tracked object."""
@@ -92,10 +92,9 @@ def tracker_debug() -> str:
     return join("tracker", "debug")
 
 
-# -- planner and supervisor -----------------------------------------------------------------------
+# -- planner -----------------------------------------------------------------------------------
 PLANNER_RPC = "cgda/planner/rpc"
 PLANNER_PROGRESS = "cgda/planner/progress"
-SUPERVISOR_RPC = "supervisor/rpc"
 
 
 @dataclass(frozen=True)
@@ -138,6 +137,8 @@ TABLE: tuple[KeySpec, ...] = (
             "learn, recognize, execute, job, cancel, actions"),
     KeySpec("cgda/planner/progress", "pub", "cgda.PlannerProgress", "cgda_planner",
             "a job's point, generation, evaluations, best fitness"),
+    KeySpec("<prefix>/<part>/speed", "pub, 100 Hz", "cgda.JointSpeed", "joint_monitor (the example module)",
+            "each joint's |velocity| (deg/s) and the highest since the start"),
     KeySpec("<name>/rpc", "queryable", "cgda.RpcRequest → cgda.RpcReply", "every module",
             "help, status, quit and the module's own words (supervisor/rpc: ps, restart, stop, …)"),
     KeySpec("@alive/<name>", "liveliness", "—", "every module", "presence, for cgda ls and readiness"),

@@ -23,12 +23,13 @@ class RolloutRequest(msgspec.Struct, kw_only=True):
     joints: list[int]
     points: Annotated[np.ndarray, unit("deg", "(B, T, J)")]
     feature: str = ""                       # "tool", an object name, "" = what the part holds or its tool
-    start: Annotated[np.ndarray, unit("deg", "(dof,); nil: the live pose at the request")] | None = None
+    start: Annotated[np.ndarray | None, unit("deg", "(dof,); nil: the live pose at the request")] = None
     substeps: int = 10
 
 
 @message("cgda.RolloutReply", 1)
 class RolloutReply(msgspec.Struct, kw_only=True):
+    """What each trajectory of a batch does to the features, point by point."""
     xyz: Annotated[np.ndarray, unit("mm", "(B, T, 3) feature position, root frame")]
     painted: Annotated[np.ndarray, unit("%", "(B, T) of the wall painted after each point")]
     order: list[list[int]]                  # per trajectory, squares in the order painted

@@ -158,6 +158,11 @@ def test_presence_appears_and_vanishes(bus: Bus) -> None:
     proc = bus.spawn("tests/bus/relay_module.py", "--name", "vanishing", "--prefix", "t", name="vanishing")
     modules = watcher.live_modules()
     assert "t/relay/in/JointState" in modules["vanishing"]["keys"]["sub"]
+    assert modules["vanishing"]["meta"] == 2                     # each key with the schema it carries
+    assert modules["vanishing"]["schemas"]["sub"]["t/relay/in/JointState"] == "cgda.JointState/1"
+    assert modules["vanishing"]["schemas"]["pub"]["t/relay/out/Image"] == "cgda.Image/1"
+    assert modules["vanishing"]["schemas"]["rpc"] == {"vanishing/rpc": "cgda.RpcRequest/1",
+                                                      "t/vanishing/echo": "cgda.Event/1"}
     assert modules["vanishing"]["pid"] == proc.pid
     proc.kill()
     assert presence.wait(lambda alive: "vanishing" not in alive, 5)

@@ -18,7 +18,7 @@ from ruamel.yaml import YAML
 from shared.sim.camera import DepthCamera
 from shared.scene import load_scene
 from shared.sim.world import SimWorld
-from modules.demonstrator.actions import ACTIONS, HAND, RATE, SPREAD, VIEW_PITCH, demonstration, view_axis
+from shared.scripted import ACTIONS, HAND, RATE, SPREAD, VIEW_PITCH, demonstration, view_axis
 from shared.bus import free_endpoint
 from shared.robot import ik, load_robot
 

@@ -13,7 +13,7 @@ from modules.camera_tracker.tracker import Tracker
 from shared.sim.camera import DepthCamera
 from shared.scene import load_scene
 from shared.sim.world import CommandError, SimWorld
-from modules.demonstrator.actions import turned_about_view
+from shared.scripted import turned_about_view
 from shared.bus import RpcError
 from tests.support import Bus
 
