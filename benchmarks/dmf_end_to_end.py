@@ -1,6 +1,6 @@
 """DMF end to end on 50 block-moving demonstrations, against the plain definition, one run.
 
-40 correct and 10 wrong synthetic demonstrations (8-14 s at 25 Hz, 13 features): the
+40 correct and 10 wrong synthetic demonstrations (about 9-13 s at 25 Hz, 13 features): the
 demonstration selector (summing columns, DTW, z-score) then the feature selector (13 DTW
 matrices over the kept demonstrations). The baseline is the same pipeline with the
 pure-Python `dtw_reference` in place of the dtaidistance-backed matrices, measured on a

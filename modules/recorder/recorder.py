@@ -51,9 +51,8 @@ class Recorder(Module):
         self.vocabulary.add("start", self._start_demo, help="begin the next demonstration; replies its folder")
         self.vocabulary.add("stop", self._stop_demo, help="end the demonstration; replies samples per key")
         self.vocabulary.add("next", self._next_demo, help="stop, then start the next demonstration")
-        for key in self.keys:                # raw samples: any schema the recorder can flatten
-            self.node.keys["sub"].add(key)
-        self._subs = [self.node.session.declare_subscriber(key, self._on_sample) for key in self.keys]
+        # raw samples: any schema the recorder can flatten
+        self._subs = [self.node.raw_subscriber(key, self._on_sample) for key in self.keys]
         if args.start:
             self._start_demo()
 

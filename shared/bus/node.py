@@ -260,6 +260,11 @@ class Node:
         self.keys["sub"][validate_key(key)] = schema_of(cls)
         return Subscriber(self, key, cls, depth, on_message, latched)
 
+    def raw_subscriber(self, key: str, callback: Callable[[zenoh.Sample], None]) -> zenoh.Subscriber:
+        """Samples of any schema, undecoded (what a recorder takes); `@meta` lists the key with schema `*`."""
+        self.keys["sub"][validate_key(key)] = "*"
+        return self.session.declare_subscriber(key, callback)
+
     # -- RPC -----------------------------------------------------------------------------------
     def serve(self, key: str, vocabulary: Vocabulary) -> None:
         """Answers word commands on `key` from `vocabulary` (msgpack RpcRequest, or plain text)."""
