@@ -2,8 +2,8 @@
 # of 30 cm diameter in the frontal plane, features X Y Z (mm, root frame).
 #   cgda run apps/clean_ec.yaml
 # Scripted demonstrations (six circles and a wrong one, a smaller half circle) are learned (DMF →
-# generalization); each
-# point is evolved alone (CMA-ES, joints 0, 1, 3) in kinematic rollouts until it is within 12 mm;
+# generalization); each point is evolved alone (CMA-ES, joints 0, 1, 3) in kinematic rollouts until
+# it is within 12 mm;
 # the winner is streamed through the controller manager to the dynamic simulation while the camera
 # tracker measures the marker's X Y Z on the head camera's images. Exit code 0: every point,
 # simulated and performed, within ε = 20 mm. The report folder is printed at the end.
