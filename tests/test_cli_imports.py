@@ -29,11 +29,7 @@ def test_top_level_help_imports_no_provider() -> None:
     assert not loaded & (HEAVY | {"numpy", "zenoh", "shared"})
 
 
-@pytest.mark.parametrize("command", [
-    pytest.param(name, marks=pytest.mark.xfail(
-        strict=True, reason="shared/robot/__init__.py imports its kinematics (scipy) eagerly"))
-    if name == "robot" else name
-    for name, _, _ in COMMANDS])
+@pytest.mark.parametrize("command", [name for name, _, _ in COMMANDS])
 def test_command_help_imports_nothing_heavy(command: str) -> None:
     assert not imported(command, "--help") & HEAVY
 

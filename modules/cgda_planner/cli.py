@@ -10,6 +10,8 @@ Heavy imports stay inside the commands so that `cgda --help` stays fast. The exi
 from __future__ import annotations
 
 import json
+from collections.abc import Iterator
+from contextlib import contextmanager
 from typing import Annotated, Any, Optional
 
 import typer
@@ -22,14 +24,16 @@ Namespace = Annotated[Optional[str], typer.Option(
 plan = typer.Typer(no_args_is_help=True, help="Drive the CGDA planner: execute, learn, job, cancel.")
 
 
-def _call(connect: str | None, namespace: str | None, *words: Any, timeout: float = 10.0) -> Any:
+@contextmanager
+def _planner(connect: str | None, namespace: str | None, timeout: float = 10.0) -> Iterator[Any]:
+    """The planner's client for one command; a refusal or no answer ends the tool with its code."""
     from shared.bus import NoAnswer, RpcError
-    from shared.contracts.planner import RPC_KEY
+    from shared.contracts.planner import PlannerClient
     from shared.tool import Outcome, client_node, client_settings, fail
 
     with client_node("cgda-plan", client_settings(connect, namespace)) as node:
         try:
-            return node.client(RPC_KEY, timeout=timeout).call(*words)
+            yield PlannerClient(node, timeout=timeout)
         except RpcError as exc:
             raise fail(str(exc), Outcome.NO_ANSWER if isinstance(exc, NoAnswer) else Outcome.FAIL) from None
 
@@ -49,22 +53,14 @@ def execute(
     namespace: Namespace = None,
 ) -> None:
     """Evolve ACTION in simulation, perform it, and show the progress until the report is written."""
-    from shared.bus import NoAnswer, RpcError
-    from shared.contracts.planner import PROGRESS_KEY, RPC_KEY, PlannerProgress
-    from shared.tool import Outcome, client_node, client_settings, fail
-
     try:
         joint_list = [int(j) for j in joints.split(",") if j.strip()]
     except ValueError:
         raise typer.BadParameter(f"joints must be integers separated by commas, got {joints!r}") from None
-    words = ["execute", action, "--strategy", strategy, "--optimizer", optimizer, "--arm", arm,
-             "--joints", joint_list, "--seed", seed, "--epsilon", epsilon, "--perform", perform]
-    with client_node("cgda-plan", client_settings(connect, namespace)) as node:
-        progress = node.subscriber(PROGRESS_KEY, PlannerProgress, depth=64, latched=False)
-        try:
-            started = node.client(RPC_KEY, timeout=10.0).call(*words)
-        except RpcError as exc:
-            raise fail(str(exc), Outcome.NO_ANSWER if isinstance(exc, NoAnswer) else Outcome.FAIL) from None
+    with _planner(connect, namespace) as planner:
+        progress = planner.progress()
+        started = planner.execute(action, strategy=strategy, optimizer=optimizer, arm=arm, joints=joint_list,
+                                  seed=seed, epsilon=epsilon, perform=perform)
         typer.echo(f"job {started['job']}: run folder {started['run']}")
         if not wait:
             return
@@ -96,23 +92,27 @@ def learn(name: Annotated[str, typer.Argument(help="action name")],
           files: Annotated[list[str], typer.Argument(help="demonstration files or folders (on the planner's host)")],
           connect: Connect = None, namespace: Namespace = None) -> None:
     """DMF and generalization of demonstrations into the planner's library."""
-    typer.echo(json.dumps(_call(connect, namespace, "learn", name, *files, timeout=60.0), indent=1))
+    with _planner(connect, namespace, timeout=60.0) as planner:
+        typer.echo(json.dumps(planner.learn(name, files), indent=1))
 
 
 @plan.command("actions")
 def actions(connect: Connect = None, namespace: Namespace = None) -> None:
     """The actions in the planner's library."""
-    for name in _call(connect, namespace, "actions"):
-        typer.echo(name)
+    with _planner(connect, namespace) as planner:
+        for name in planner.actions():
+            typer.echo(name)
 
 
 @plan.command("job")
 def job(connect: Connect = None, namespace: Namespace = None) -> None:
     """The current (or last) job and its progress, as JSON."""
-    typer.echo(json.dumps(_call(connect, namespace, "job"), indent=1))
+    with _planner(connect, namespace) as planner:
+        typer.echo(json.dumps(planner.job(), indent=1))
 
 
 @plan.command("cancel")
 def cancel(connect: Connect = None, namespace: Namespace = None) -> None:
     """Stop the running job; its checkpoint stays, so the same `execute` resumes it."""
-    typer.echo(_call(connect, namespace, "cancel"))
+    with _planner(connect, namespace) as planner:
+        typer.echo(planner.cancel())

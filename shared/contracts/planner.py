@@ -55,6 +55,10 @@ class PlannerClient:
             words += [f"--{name}", value]
         return dict(self.rpc.call(*words))
 
+    def learn(self, name: str, files: list[str]) -> dict[str, Any]:
+        """DMF and generalization of demonstration files or folders (paths on the planner's host)."""
+        return dict(self.rpc.call("learn", name, *files))
+
     def job(self) -> dict[str, Any]:
         return dict(self.rpc.call("job"))
 
