@@ -161,7 +161,6 @@ def select_cmd(
             _print_selection(demos, demo_sel, feat_sel)
 
 
-
 def learn_cmd(
     files: Annotated[list[Path], _FILES],
     name: Annotated[str, typer.Option(help="Action name (file name in the library).")],
@@ -208,7 +207,6 @@ def learn_cmd(
                        f"{len(p.discarded_demonstrations)} discarded; features "
                        f"{', '.join(model.feature_names)}; {len(model.times)} interval "
                        f"points; mean duration {model.mean_duration:.2f} s -> {path}")
-
 
 
 def recognize_cmd(
