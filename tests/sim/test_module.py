@@ -48,13 +48,21 @@ def test_simulator_process_end_to_end(bus: Bus) -> None:
     assert setpoint.wait_matching(5)
     setpoint.put(JointCommand(mode="pos", values=np.array([-20.0]), joints=[0]))
     assert wait_until(lambda: abs(state.latest().position[0] + 20) < 0.5, 10)
-    for bad in (JointCommand(mode="pos", values=np.array([np.nan]), joints=[0]),
-                JointCommand(mode="pos", values=np.array([500.0]), joints=[0]),
-                JointCommand(mode="pos", values=np.zeros(3))):
-        setpoint.put(bad)
+    # one at a time, each until it is counted (sent again after 2 s: a burst beside the camera's
+    # megabyte frames once lost two of these)
+    def refused(pub, cmd: JointCommand, part: str, n: int) -> None:
+        for _ in range(3):
+            pub.put(cmd)
+            if wait_until(lambda: status.call("status")["rejected"].get(part, 0) >= n, 2, step=0.05):
+                return
+
+    for n, bad in enumerate((JointCommand(mode="pos", values=np.array([np.nan]), joints=[0]),
+                             JointCommand(mode="pos", values=np.array([500.0]), joints=[0]),
+                             JointCommand(mode="pos", values=np.zeros(3))), start=1):
+        refused(setpoint, bad, "rightArm", n)
     stray = node.publisher("teoSim/hw/leftLeg/setpoint", JointCommand, latched=False)
     stray.wait_matching(5)
-    stray.put(JointCommand(mode="pos", values=np.zeros(6)))
+    refused(stray, JointCommand(mode="pos", values=np.zeros(6)), "unknown part", 1)
     want = {"leftArm": 0, "rightArm": 3, "unknown part": 1}
     assert wait_until(lambda: status.call("status")["rejected"] == want, 10), status.call("status")["rejected"]
     time.sleep(0.2)
