@@ -52,8 +52,9 @@ class ExecuteRequest(BaseModel):
     tolerance: float | None = Field(None, gt=0, allow_inf_nan=False,
                                     description="spatial success: every point within this (default ε)")
     options: dict[str, float | int | None] = Field(default_factory=dict, description="optimizer options")
-    substeps: int = Field(20, ge=1, le=1000, description="rollout samples per segment: at 10, a large move's "
-                          "brush could pass a square between samples (PAINT: 0 → 4 → 1 performed, 0 → 1 simulated)")
+    substeps: int = Field(20, ge=1, le=1000, description=(
+        "rollout samples per segment: at 10, a large move's brush could pass a square between samples "
+        "(PAINT: 0 → 4 → 1 performed, 0 → 1 simulated)"))
     perform: bool = True
     segment: float = Field(1.0, gt=0, le=30, description="seconds per point when performing")
 

@@ -54,7 +54,8 @@ class CartesianControl:
         v.add("movv", lambda *x: self._ok(self.movv(x)), help="constant twist (m/s, rad/s; frame cpf)",
               args="VX VY VZ WX WY WZ")
         v.add("stop", lambda: self._ok(self.stop()), help="stop and hold position")
-        v.add("wait", self.wait, help="wait until the motion ends (timeout s, 0 = none)", args="[T]", read=True, timeout=600.0)
+        v.add("wait", self.wait, help="wait until the motion ends (timeout s, 0 = none)", args="[T]",
+              read=True, timeout=600.0)
         v.add("tool", lambda *x: self._ok(self.set_tool(x)), help="tool frame after HN", args=pose)
         v.add("get", self.get, help="get cptd|cpts|cpcp|cpwp|cpf", args="KEY", read=True)
         v.add("set", lambda key, value: self._ok(self.set(key, value)), help="set a parameter", args="KEY VALUE")

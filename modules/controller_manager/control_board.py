@@ -274,9 +274,11 @@ class ControlBoard:
         v.add("get enc", per_joint(encs), help="joint J position (deg)", args="J", read=True)
         v.add("get encvs", lambda: self.backend.read().velocity.tolist(), help="joint velocities (deg/s)", read=True)
         v.add("get trqs", lambda: self.backend.read().torque.tolist(), help="joint torques (N·m)", read=True)
-        v.add("get trq", per_joint(lambda: self.backend.read().torque.tolist()), help="joint J torque (N·m)", args="J", read=True)
+        v.add("get trq", per_joint(lambda: self.backend.read().torque.tolist()), help="joint J torque (N·m)", args="J",
+              read=True)
         v.add("get icmd cmds", lambda: [m.value for m in self.modes], help="control modes of all joints", read=True)
-        v.add("get icmd cmod", per_joint(lambda: [m.value for m in self.modes]), help="control mode of J", args="J", read=True)
+        v.add("get icmd cmod", per_joint(lambda: [m.value for m in self.modes]), help="control mode of J", args="J",
+              read=True)
         v.add("set icmd cmod", lambda j, mode: self._ok(self.set_mode(j, str(mode))),
               help="set icmd cmod J pos|vel|posd|torq|idl|fidl (fidl resets a drive fault)", args="J MODE")
         v.add("set icmd cmds", self._set_modes, help="one mode per joint", args="(M0 M1 …)")
@@ -299,15 +301,18 @@ class ControlBoard:
               help="reference acceleration of J (deg/s²)", args=one)
         v.add("set accs", lambda values: self._ok(self._refs(self.backend.set_ref_acceleration, values, "ref acceleration")),
               help="reference accelerations (deg/s²)", args=all_)
-        v.add("get done", lambda j: self.motion_done(self._joints([j])[0]), help="pos move of J finished?", args="J", read=True)
-        v.add("get dons", lambda: all(self.motion_done(j) for j in range(self.dof)), help="all pos moves finished?", read=True)
+        v.add("get done", lambda j: self.motion_done(self._joints([j])[0]), help="pos move of J finished?", args="J",
+              read=True)
+        v.add("get dons", lambda: all(self.motion_done(j) for j in range(self.dof)), help="all pos moves finished?",
+              read=True)
         v.add("set stop", lambda j: self._ok(self.stop([j])), help="stop joint J where it is", args="J")
         v.add("set stos", lambda: self._ok(self.stop()), help="stop all joints where they are")
         v.add("get llim", lambda j: [self.joints[self._joints([j])[0]].lower, self.joints[self._joints([j])[0]].upper],
               help="soft position limits of J (deg)", args="J", read=True)
         v.add("get vlim", lambda j: [0.0, self.joints[self._joints([j])[0]].max_velocity],
               help="velocity limits of J (deg/s)", args="J", read=True)
-        v.add("get faults", lambda: {str(k): t for k, t in self.backend.faults().items()}, help="faulted joints", read=True)
+        v.add("get faults", lambda: {str(k): t for k, t in self.backend.faults().items()}, help="faulted joints",
+              read=True)
         v.add("get names", lambda: list(self.names), help="joint names", read=True)
 
     @staticmethod

@@ -130,7 +130,8 @@ class DartSim(Module):
         v.add("attach", lambda o, p: self._locked(self.world.attach)(str(o), str(p)),
               help="put object OBJ in the hand of PART", args="OBJ PART")
         v.add("detach", lambda o: self._locked(self.world.detach)(str(o)), help="release object OBJ", args="OBJ")
-        v.add("scene", lambda: self._scene_state().words(), help="painted squares, order, %, object positions", read=True)
+        v.add("scene", lambda: self._scene_state().words(), help="painted squares, order, %, object positions",
+              read=True)
         v.add("camera", self._camera_pose, help="root ← optical frame of the Xtion (4×4, m): a tracker's extrinsics",
               read=True)
         return v
