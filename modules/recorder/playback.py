@@ -125,7 +125,7 @@ class Player(Module):
         self.pubs = []
         for s in self.streams:
             cls = JointState if s.schema == "cgda.JointState/1" else Features
-            self.pubs.append(self.node.publisher(join(args.key_prefix, s.key), cls, latched=False))
+            self.pubs.append(self.node.publisher(join(args.key_prefix, s.key), cls, latched=False, lossless=True))
         self.sent = [0] * len(self.streams)
         self.loops = 0
         self.playing = not args.paused

@@ -69,19 +69,23 @@ class Publisher(Generic[T]):
     """Typed publisher; `latched` keeps the last sample for subscribers that join later.
 
     Samples go out `express` (unbatched) by default: robot state and commands are small and late
-    is worse than chatty; bulk streams may pass express=False to let Zenoh batch.
+    is worse than chatty; bulk streams may pass express=False to let Zenoh batch. A congested link
+    drops samples (a newer state replaces them) unless the publisher is `lossless`: then `put`
+    waits, as replaying a recording must (a player under load lost 3 of 720 samples otherwise).
     """
 
     def __init__(self, node: "Node", key: str, cls: type[T], latched: bool = True,
-                 express: bool = True) -> None:
+                 express: bool = True, lossless: bool = False) -> None:
         self.key, self.cls, self._source = key, cls, node.name
         encoding = zenoh.Encoding(encoding_of(cls))
+        congestion = zenoh.CongestionControl.BLOCK if lossless else zenoh.CongestionControl.DROP
         if latched:
             self._pub = zext.declare_advanced_publisher(
-                node.session, key, encoding=encoding, express=express,
+                node.session, key, encoding=encoding, express=express, congestion_control=congestion,
                 cache=zext.CacheConfig(max_samples=1), publisher_detection=True)
         else:
-            self._pub = node.session.declare_publisher(key, encoding=encoding, express=express)
+            self._pub = node.session.declare_publisher(key, encoding=encoding, express=express,
+                                                       congestion_control=congestion)
         self._seq = count()
 
     def put(self, msg: T) -> None:
@@ -251,9 +255,10 @@ class Node:
             self.announce()
 
     # -- streams -------------------------------------------------------------------------------
-    def publisher(self, key: str, cls: type[T], latched: bool = True, express: bool = True) -> Publisher[T]:
+    def publisher(self, key: str, cls: type[T], latched: bool = True, express: bool = True,
+                  lossless: bool = False) -> Publisher[T]:
         self.keys["pub"][validate_key(key)] = schema_of(cls)
-        return Publisher(self, key, cls, latched, express)
+        return Publisher(self, key, cls, latched, express, lossless)
 
     def subscriber(self, key: str, cls: type[T], depth: int = 8,
                    on_message: Callable[[T], None] | None = None, latched: bool = True) -> Subscriber[T]:
