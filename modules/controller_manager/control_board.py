@@ -126,12 +126,12 @@ class ControlBoard:
     def _trip_watchdog(self, reading: JointReading) -> None:
         joints = sorted(self._stream_joints)
         self._stream_joints.clear()
-        self.watchdog_trips += 1
         for j in joints:
             if self.modes[j] == Mode.POSD:
                 self.posd_target[j] = self.posd_setpoint[j]
             elif self.modes[j] in (Mode.VEL, Mode.TORQ):
                 self._set_mode(j, Mode.POSD)
+        self.watchdog_trips += 1            # counted once the joints hold, so a reader of both sees them agree
         log.warning("%s: command stream silent for > %g s; joints %s hold position",
                     self.base_key, self.watchdog, joints)
 
