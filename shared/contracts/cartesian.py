@@ -39,12 +39,6 @@ class CartesianClient:
     def movj(self, pose: Sequence[float]) -> None:
         self.rpc.call("movj", *map(float, pose))
 
-    def movl(self, pose: Sequence[float]) -> None:
-        self.rpc.call("movl", *map(float, pose))
-
-    def stop(self) -> None:
-        self.rpc.call("stop")
-
     def wait(self, timeout: float = 0.0) -> None:
         """Until the motion ends (0: no limit); the reply comes only then, so the call waits too."""
         self.rpc.call("wait", timeout)

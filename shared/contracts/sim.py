@@ -63,10 +63,3 @@ class SimClient:
         p = np.asarray(self.rpc.call("get", "pose", obj), float)
         return p[:3], p[3:]
 
-    def camera(self) -> np.ndarray:
-        """4×4 root ← optical frame of the head camera: a tracker's extrinsics."""
-        return np.asarray(self.rpc.call("camera"), float)
-
-    def call(self, *words: Any) -> Any:
-        """Any other word (`pause`, `run`, `step N`, `attach`, `detach`; `help` lists them)."""
-        return self.rpc.call(*words)
