@@ -38,6 +38,8 @@ COMMANDS: tuple[tuple[str, str, str], ...] = (
     ("plan", "Drive the CGDA planner: execute, learn, job, cancel.", "modules.cgda_planner.cli:plan"),
     ("track", "Run the camera tracker on a video or image folder and print the features of every frame.",
      "modules.camera_tracker.cli:track"),
+    ("thesis", "Reproduce chapter 7: run every experiment's app and write one report beside the thesis's results.",
+     "modules.thesis.cli:thesis"),
     ("schema", "Message schemas: their fields, types and units.", "shared.contracts.cli:schema"),
 )
 """(name, help line, "package.module:attr" of a typer command function or a typer.Typer group)."""

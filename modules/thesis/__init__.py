@@ -1,0 +1,1 @@
+"""`cgda thesis`: the experiments of the thesis's chapter 7, run through the system, beside the thesis's numbers."""

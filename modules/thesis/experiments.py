@@ -1,0 +1,195 @@
+"""The experiments of chapter 7, each an app of its own, and how each is judged against the thesis.
+
+An experiment runs its app (`runner.run_app`, sized by parameter overrides: full size, or `quick`
+for the test suite) and reads what the app left — recordings for 7.1 and 7.2, the planner's
+`summary.json` for 7.3 — into `Row`s. The analysis uses the library's blocks exactly as
+`cgda select/learn/recognize` do; the thesis's expected outcomes are written here, once, with the
+section they come from.
+"""
+from __future__ import annotations
+
+import json
+import re
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .report import Row, Verdict
+from .runner import AppRun, Overrides, run_app
+
+# 7.1: what the thesis discards on the block task (section 7.1, before 7.1.1)
+THESIS_BAD_DEMOS = (9, 10)
+THESIS_BAD_FEATURES = ("x2", "y2", "x1-x2", "y1-y2")
+# The lab's physical limits for the block features (mm), for the "physical" normalization.
+BLOCK_LIMITS: dict[str, tuple[float, float]] = {
+    **{f"x{i}": (500.0, 3000.0) for i in (1, 2)}, **{f"y{i}": (-2000.0, 2000.0) for i in (1, 2)},
+    **{f"z{i}": (-1000.0, 1000.0) for i in (1, 2)},
+    "x1-x2": (-2500.0, 2500.0), "y1-y2": (-4000.0, 4000.0), "z1-z2": (-2000.0, 2000.0),
+    "|x1-x2|": (0.0, 2500.0), "|y1-y2|": (0.0, 4000.0), "|z1-z2|": (0.0, 2000.0), "dist": (0.0, 5120.0),
+}
+# 7.2: the recognized actions and the tracked object's features (Table 7.2; Table 7.3 keeps X Y Z)
+ACTIONS = ("move", "rotate", "clean", "paint")
+SPATIAL = ("X", "Y", "Z")
+MIN_RATIO = 10.0        # the thesis: 1-3 orders of magnitude between the own action and the best wrong one
+
+
+def _natural(path: Path) -> list[int | str]:
+    return [int(p) if p.isdigit() else p for p in re.split(r"(\d+)", str(path))]
+
+
+def data_logs(folder: Path) -> list[Path]:
+    """The recorder's `data.log` files under `folder`, one per demonstration, in recording order."""
+    return sorted(folder.rglob("data.log"), key=_natural)
+
+
+@dataclass(frozen=True)
+class Experiment:
+    """One experiment of chapter 7: its app, how to size it, and how to read what it left."""
+    key: str
+    title: str
+    app: Path
+    timeout: float                                        # seconds for the full run (quick: a third)
+    sizes: Callable[[bool, int, Path], Overrides]         # (quick, seed, folder) → overrides
+    analyse: Callable[[Path, AppRun], list[Row]]
+
+    def run(self, folder: Path, quick: bool, seed: int) -> list[Row]:
+        """Runs the app into `folder` and judges it; a failed run is a row saying so, with its log."""
+        run = run_app(self.app, self.sizes(quick, seed, folder), folder, self.timeout / (3 if quick else 1))
+        try:
+            return self.analyse(folder, run)
+        except Exception as e:          # whatever went wrong, the report says it and goes on
+            return [Row(f"{self.key} {self.title}", "see the other rows", f"exit {run.returncode} after "
+                        f"{run.seconds:.0f} s; analysis failed: {e}; log {run.log.relative_to(folder.parent)}",
+                        Verdict.FAILED)]
+
+
+# ------------------------------------------------------------------------------------------- 7.1
+
+def _blocks_sizes(quick: bool, seed: int, folder: Path) -> Overrides:
+    demo: dict[str, Any] = {"seed": seed}
+    if quick:
+        demo["duration"] = 2.0
+    return {"recorder": {"dir": str(folder / "demos")}, "demonstrator": demo}
+
+
+def _zrow(names: Sequence[str], scores: np.ndarray, threshold: float) -> str:
+    return ", ".join(f"{n} {z:+.2f}" for n, z in zip(names, scores) if z > threshold)
+
+
+def _blocks(folder: Path, run: AppRun) -> list[Row]:
+    from shared.cgda import plots
+    from shared.cgda.data import read_demonstrations
+    from shared.cgda.dmf import DemonstrationSelector, FeatureSelector, Normalization, Reduction
+
+    files = data_logs(folder / "demos")
+    if len(files) < 3:
+        raise RuntimeError(f"{len(files)} recordings in {folder / 'demos'} (app exit {run.returncode})")
+    demos = read_demonstrations(files, limits=BLOCK_LIMITS)
+    rows = []
+    labels = [str(i + 1) for i in range(len(demos))]
+    kept_by_columns = None
+    for reduction, figure in ((Reduction.COLUMNS, "7.4"), (Reduction.ROWS, "7.5")):
+        sel = DemonstrationSelector(reduction=reduction).fit(demos)
+        discarded = tuple(int(i) + 1 for i in sel.discarded_)
+        name = f"fig{figure.replace('.', '_')}-demonstrations-{reduction}.png"
+        plots.zscores(labels, sel.scores_, sel.filter.threshold, folder / name,
+                      f"Demonstration selection, summing {reduction}, no normalization")
+        if reduction is Reduction.COLUMNS:
+            kept_by_columns = sel.kept_
+        rows.append(Row(
+            f"7.1 DMF demonstration selector, summing {reduction} (Fig. {figure})",
+            f"of 10 demonstrations (8 right, 2 wrong), 9 and 10 discarded (§7.1, α = 0.5)",
+            f"{len(demos)} recorded through the camera; discarded {list(discarded)} "
+            f"(z: {_zrow(labels, sel.scores_, sel.filter.threshold) or 'none above α'})",
+            Verdict.REPRODUCED if discarded == THESIS_BAD_DEMOS else Verdict.NOT_REPRODUCED,
+            (f"{folder.name}/{name}",)))
+    kept = demos.subset(kept_by_columns)
+    table: dict[str, tuple[str, ...]] = {}
+    for norm in Normalization:
+        fs = FeatureSelector(normalization=norm).fit(kept)
+        table[str(norm)] = fs.discarded_
+        scores = "  ".join(f"{n} {z:+.2f}{'' if n in fs.kept_ else ' (discarded)'}"
+                           for n, z in zip(fs.feature_names_, fs.scores_))
+        with (folder / "table7_1-feature-zscores.txt").open("a") as f:
+            f.write(f"{norm}: {scores}\n")
+        if norm is Normalization.NONE:
+            plots.zscores(list(fs.feature_names_), fs.scores_, fs.filter.threshold,
+                          folder / "fig7_6-features.png", "Feature selection, no normalization")
+            rows.append(Row(
+                "7.1 DMF feature selector, no normalization (Fig. 7.6)",
+                f"discards {', '.join(THESIS_BAD_FEATURES)}; keeps the rest (§7.1)",
+                f"discarded {list(fs.discarded_)} (z: {_zrow(fs.feature_names_, fs.scores_, fs.filter.threshold)})",
+                Verdict.REPRODUCED if set(fs.discarded_) == set(THESIS_BAD_FEATURES) else Verdict.NOT_REPRODUCED,
+                (f"{folder.name}/fig7_6-features.png",)))
+    rows.append(Row("7.1 feature selector per normalization (Table 7.1)",
+                    "z-scores with normalized data (its page is missing from the thesis text)",
+                    "; ".join(f"{n}: discards {', '.join(d) or 'none'}" for n, d in table.items()),
+                    Verdict.SHOWN, (f"{folder.name}/table7_1-feature-zscores.txt",)))
+    return rows
+
+
+# ------------------------------------------------------------------------------------------- 7.2
+
+def _recognition_sizes(quick: bool, seed: int, folder: Path) -> Overrides:
+    demo: dict[str, Any] = {"seed": seed}
+    if quick:
+        demo.update(count=3, duration=2.0)
+    return {"recorder": {"dir": str(folder / "demos")}, "demonstrator": demo}
+
+
+def _recognition(folder: Path, run: AppRun) -> list[Row]:
+    from shared.cgda import plots
+    from shared.cgda.data import DemonstrationSet, read_demonstration
+    from shared.cgda.generalization import Generalizer
+    from shared.cgda.recognition import cost_matrix
+
+    recorded = {a: data_logs(folder / "demos" / a) for a in ACTIONS}
+    short = {a: len(f) for a, f in recorded.items() if len(f) < 3}
+    if short:
+        raise RuntimeError(f"too few recordings per action: {short} (app exit {run.returncode})")
+    rows = []
+    for title, table, names in (("all features (Table 7.2)", "7.2", None),
+                                ("spatial features X Y Z (Table 7.3)", "7.3", SPATIAL)):
+        models, queries = [], []
+        for action, files in recorded.items():
+            demos = [read_demonstration(f) for f in files]
+            if names is not None:
+                demos = [d.select(names) for d in demos]
+            models.append(Generalizer().fit(DemonstrationSet(demos[:-1]), action.upper()).model_)
+            queries.append(demos[-1])
+        for metric in ("dtw", "euclidean"):
+            m = cost_matrix(queries, models, metric)
+            own = np.diag(m)
+            wrong = np.where(np.eye(len(m), dtype=bool), np.inf, m).min(axis=1)
+            ratio = wrong / np.maximum(own, 1e-12)
+            right = int((m.argmin(axis=1) == np.arange(len(m))).sum())
+            fig = f"table{table.replace('.', '_')}-{metric}.png"
+            plots.cost_matrix(m, list(ACTIONS), [a.upper() for a in ACTIONS], folder / fig, f"{metric} cost")
+            features = ", ".join(models[0].feature_names)
+            rows.append(Row(
+                f"7.2 recognition, {title}, {metric.upper()}",
+                "every query matches its own action, by 1-3 orders of magnitude (Tables 7.2, 7.3)"
+                if table == "7.2" else "still all correct with spatial features only (Table 7.3)",
+                f"{right}/{len(m)} matched; best wrong / own cost {ratio.min():.3g}-{ratio.max():.3g}× "
+                f"({len(recorded[ACTIONS[0]]) - 1} generalized + 1 query per action; {features})",
+                Verdict.REPRODUCED if right == len(m) and ratio.min() >= (MIN_RATIO if table == "7.2" else 1.0)
+                else Verdict.NOT_REPRODUCED,
+                (f"{folder.name}/{fig}",)))
+    return rows
+
+
+# ------------------------------------------------------------------------------------------- 7.3
+
+def summaries(folder: Path) -> list[dict[str, Any]]:
+    """Every planner report's `summary.json` under `folder`, in the order the jobs ran."""
+    return [json.loads(p.read_text()) for p in sorted(folder.rglob("summary.json"), key=_natural)]
+
+
+EXPERIMENTS: tuple[Experiment, ...] = (
+    Experiment("7.1", "DMF on the block task", Path("apps/thesis_blocks.yaml"), 240.0, _blocks_sizes, _blocks),
+    Experiment("7.2", "recognition", Path("apps/thesis_recognition.yaml"), 420.0,
+               _recognition_sizes, _recognition),
+)
