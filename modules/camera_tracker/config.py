@@ -9,7 +9,7 @@ naming an unknown object fails at start with the file, line and field, not as a 
       - name: marker
         colour: {hsv: [{lo: [20, 150, 150], hi: [35, 255, 255]}]}
         depth_offset: 17.7        # mm from the seen surface to the object's centre
-        features: [x, y, z]       # publish only these (all by default)
+        features: [X, Y, Z]       # publish only these (all by default)
       - name: red
         colour: {algorithm: redMinusGreen, threshold: 55}
     surfaces:
@@ -18,8 +18,26 @@ naming an unknown object fails at start with the file, line and field, not as a 
     derived:
       - name: blocks
         features:
-          - {name: x1-x2, op: diff, a: red.x, b: green.x}
+          - {name: x1-x2, op: diff, a: red.X, b: green.X}
           - {name: dist, op: distance, a: red, b: green}
+
+Feature names and the unit strings they are published with (no spaces: the recorder writes
+them into `info.log` as one space-separated line):
+
+| feature | unit | meaning |
+|---|---|---|
+| `X` `Y` `Z` | `mm` | 3-D centroid, robot root frame (the planner's names); only with `depth: true` |
+| `u` `v` | `px` | pixel centroid |
+| `bx` `by` `bw` `bh` | `px` | bounding box: corner, width, height |
+| `area` | `px2` | pixels in the blob |
+| `hue` `hue_spread` | `hue` | circular mean and standard deviation of OpenCV hue (180 a circle, 2° a step) |
+| `saturation` `value` | `1/255` | mean OpenCV saturation and value, 0–255 |
+| `angle` | `deg` | major axis, counter-clockwise on screen from +u, in (−90, 90] |
+| `painted` | `%` | a surface's painted share |
+
+Derived `value`, `diff` and `absdiff` have the unit of their operands (which must agree);
+`distance` is `mm`. Lower-case `x y z` (in `features` and in `object.x`) are read as `X Y Z`,
+so older configs still load; what is published is always `X Y Z`.
 """
 from __future__ import annotations
 
@@ -33,9 +51,16 @@ from shared.bus import validate_chunk
 from shared.camera import Intrinsics
 from shared.yamlfile import Spec, YamlFileError, read_yaml, validate
 
-BLOB_FEATURES = (("u", "px"), ("v", "px"), ("area", "px"), ("hue", "hsv"), ("saturation", "hsv"),
-                 ("value", "hsv"), ("angle", "deg"), ("bx", "px"), ("by", "px"), ("bw", "px"), ("bh", "px"))
-XYZ = (("x", "mm"), ("y", "mm"), ("z", "mm"))
+BLOB_FEATURES = (("u", "px"), ("v", "px"), ("area", "px2"), ("hue", "hue"), ("hue_spread", "hue"),
+                 ("saturation", "1/255"), ("value", "1/255"), ("angle", "deg"),
+                 ("bx", "px"), ("by", "px"), ("bw", "px"), ("bh", "px"))
+XYZ = (("X", "mm"), ("Y", "mm"), ("Z", "mm"))
+DISTANCE_UNIT = "mm"
+
+
+def _published(name: str) -> str:
+    """The published name of a feature: the planner's `X Y Z` for the older lower-case `x y z`."""
+    return name.upper() if name in ("x", "y", "z") else name
 
 Triple = tuple[int, int, int]
 Name = Annotated[str, Field(min_length=1)]
@@ -93,6 +118,17 @@ class ObjectSpec(Spec):
     def _chunk(cls, v: str) -> str:
         return validate_chunk(v, "object name")
 
+    @field_validator("features")
+    @classmethod
+    def _canonical(cls, v: tuple[str, ...] | None) -> tuple[str, ...] | None:
+        if v is None:
+            return v
+        names = tuple(map(_published, v))
+        twice = sorted({n for n in names if names.count(n) > 1})
+        if twice:
+            raise ValueError(f"feature(s) {twice} listed twice (x y z are X Y Z)")
+        return names
+
     @model_validator(mode="after")
     def _one_merged_region(self) -> "ObjectSpec":
         if self.merge and self.blobs != 1:
@@ -123,11 +159,19 @@ class SurfaceSpec(Spec):
 
 class DerivedFeature(Spec):
     """value: a; diff: a − b; absdiff: |a − b| (a, b as `object.feature`); distance: between
-    objects a and b (their x y z)."""
+    objects a and b (their X Y Z)."""
     name: Name
     op: Literal["value", "diff", "absdiff", "distance"]
     a: str
     b: str | None = None
+
+    @field_validator("a", "b")
+    @classmethod
+    def _canonical(cls, v: str | None) -> str | None:
+        if v is None:
+            return v
+        obj, dot, feature = v.partition(".")
+        return f"{obj}{dot}{_published(feature)}"
 
     @model_validator(mode="after")
     def _operands(self) -> "DerivedFeature":
@@ -178,10 +222,11 @@ class TrackerConfig(Spec):
         if not (self.objects or self.surfaces):
             raise ValueError("nothing to track: give `objects` or `surfaces`")
         every = self.all_features()
+        depth = "" if self.camera.depth else " (X Y Z need camera.depth: true)"
         for o in self.objects:
             unknown = [f for f in o.features or () if f not in every]
             if unknown:
-                raise ValueError(f"object {o.name}: unknown feature(s) {unknown}; choose from {list(every)}")
+                raise ValueError(f"object {o.name}: unknown feature(s) {unknown}; choose from {list(every)}{depth}")
         available = {o.name: set(every) for o in self.objects if o.blobs == 1}
         for group in self.derived:
             for f in group.features:
@@ -189,21 +234,32 @@ class TrackerConfig(Spec):
                     if ref is None:
                         continue
                     if f.op == "distance":
-                        ok = ref in available and {"x", "y", "z"} <= available[ref]
-                        need = "an object (blobs: 1) with x y z"
+                        ok = ref in available and {n for n, _ in XYZ} <= available[ref]
+                        need = "an object (blobs: 1) with X Y Z"
                     else:
                         obj, _, feat = ref.partition(".")
                         ok = feat in available.get(obj, ())
                         need = "object.feature of an object with blobs: 1"
                     if not ok:
                         raise ValueError(f"derived {group.name}.{f.name}: {ref!r} is not {need}")
+                if f.op in ("diff", "absdiff") and self.unit_of(f.a) != self.unit_of(f.b):
+                    raise ValueError(f"derived {group.name}.{f.name}: {f.a} and {f.b} have different units "
+                                     f"({self.unit_of(f.a)} and {self.unit_of(f.b)})")
         return self
+
+    def unit_of(self, ref: str) -> str:
+        """The unit of `object.feature`."""
+        return self._table()[ref.partition(".")[2]]
+
+    def derived_unit(self, f: DerivedFeature) -> str:
+        """A derived feature's unit: mm for a distance, else its operands' (checked to agree)."""
+        return DISTANCE_UNIT if f.op == "distance" else self.unit_of(f.a)
 
     def _table(self) -> dict[str, str]:
         return dict(BLOB_FEATURES[:2] + (XYZ if self.camera.depth else ()) + BLOB_FEATURES[2:])
 
     def all_features(self) -> tuple[str, ...]:
-        """Every feature a blob can have with this camera (x y z only with depth)."""
+        """Every feature a blob can have with this camera (X Y Z only with depth)."""
         return tuple(self._table())
 
     def feature_names(self, obj: ObjectSpec) -> tuple[tuple[str, ...], tuple[str, ...]]:
@@ -211,6 +267,10 @@ class TrackerConfig(Spec):
         table = self._table()
         names = tuple(obj.features) if obj.features is not None else tuple(table)
         return names, tuple(table[n] for n in names)
+
+    def derived_names(self, group: DerivedSpec) -> tuple[tuple[str, ...], tuple[str, ...]]:
+        """(names, units) a derived group publishes."""
+        return tuple(f.name for f in group.features), tuple(map(self.derived_unit, group.features))
 
     @staticmethod
     def published(obj: ObjectSpec) -> list[str]:

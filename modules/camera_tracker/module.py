@@ -40,8 +40,9 @@ def image_array(image: Image, key: str, encoding: str) -> np.ndarray:
 
 
 def features_message(o: Observation, stamp: float) -> Features:
+    """The cgda.Features message of one observation: one unit per name, stamped with its frame."""
     return Features(object=o.name, names=list(o.names), values=o.values, units=list(o.units),
-                        valid=o.valid, stamp=stamp)
+                    valid=o.valid, stamp=stamp)
 
 
 class CameraTracker(Module):

@@ -2,9 +2,10 @@
 
 Per object: a colour mask (HSV ranges, or the lab's channel differences such as red minus
 green), morphological opening and closing, the largest blob (or the N largest) by outer
-contour, then its pixel centroid, area, mean H S V, orientation from second moments, bounding
-box and — with depth — its 3-D centroid in mm, back-projected with the intrinsics at the blob's
-median depth and moved into the robot's root frame by the extrinsics. Surfaces give the painted
+contour, then its pixel centroid, area, mean H S V (hue as a circular mean, with its circular
+spread: red straddles 0/180), orientation from second moments, bounding box and — with depth —
+its 3-D centroid X Y Z in mm, back-projected with the intrinsics at the blob's median depth and
+moved into the robot's root frame by the extrinsics. Surfaces give the painted
 share of a region; derived groups combine objects (differences, distances) as in the block task.
 An object that is not seen comes out `valid=False` with NaN values, never zeros.
 """
@@ -18,6 +19,8 @@ import numpy as np
 from .config import ColourSpec, ObjectSpec, SurfaceSpec, TrackerConfig
 
 _CHANNEL = {"red": 0, "green": 1, "blue": 2}
+HUE_CIRCLE = 180                                         # OpenCV's 8-bit hue: 0..179, 2° a step
+_HUE_PHASE = np.exp(2j * np.pi * np.arange(HUE_CIRCLE) / HUE_CIRCLE)
 
 
 class FrameError(ValueError):
@@ -32,6 +35,11 @@ class Observation:
     units: tuple[str, ...]
     values: np.ndarray
     valid: bool
+
+    def __post_init__(self) -> None:
+        if not len(self.names) == len(self.units) == self.values.size:   # what cgda.Features promises
+            raise ValueError(f"{self.name}: {len(self.names)} names, {len(self.units)} units, "
+                             f"{self.values.size} values")
 
     def as_dict(self) -> dict[str, float]:
         return dict(zip(self.names, self.values.tolist()))
@@ -95,8 +103,7 @@ class Tracker:
         for surf in self.config.surfaces:
             out.append(self._painted(surf, planes, hsv))
         for group in self.config.derived:
-            names = tuple(f.name for f in group.features)
-            units = tuple("mm" if f.op == "distance" else "" for f in group.features)
+            names, units = self.config.derived_names(group)
             values = None
             if all(ref.partition(".")[0] in measured for f in group.features for ref in (f.a, f.b) if ref):
                 values = dict(zip(names, (_derive(f.op, f.a, f.b, measured) for f in group.features)))
@@ -155,15 +162,17 @@ class Tracker:
         # major-axis angle, counter-clockwise on screen from the image's +u axis, in (-90, 90]
         angle = -0.5 * np.degrees(np.arctan2(2 * m["mu11"], m["mu20"] - m["mu02"]))
         angle = 90.0 if angle <= -90.0 else angle
-        hue, sat, val = cv2.mean(hsv[y:y + h, x:x + w], mask=inside)[:3]
-        feats = {"u": u, "v": v, "area": m["m00"], "hue": hue, "saturation": sat, "value": val,
-                 "angle": angle, "bx": float(x), "by": float(y), "bw": float(w), "bh": float(h)}
+        roi = hsv[y:y + h, x:x + w]
+        hue, spread = circular_hue(cv2.calcHist([roi], [0], inside, [HUE_CIRCLE], [0, HUE_CIRCLE]).ravel())
+        sat, val = cv2.mean(roi, mask=inside)[1:3]
+        feats = {"u": u, "v": v, "area": m["m00"], "hue": hue, "hue_spread": spread, "saturation": sat,
+                 "value": val, "angle": angle, "bx": float(x), "by": float(y), "bw": float(w), "bh": float(h)}
         if self.config.camera.depth:
             z = depth[y:y + h, x:x + w][(inside > 0)]
             z = z[z > 0]
             if z.size == 0:            # colour without a depth return: no 3-D centroid to give
                 return None
-            feats.update(zip("xyz", self.back_project(u, v, float(np.median(z)), obj.depth_offset)))
+            feats.update(zip(("X", "Y", "Z"), self.back_project(u, v, float(np.median(z)), obj.depth_offset)))
         return Blob(feats, contour)
 
     def back_project(self, u: float, v: float, z_mm: float, offset_mm: float = 0.0) -> np.ndarray:
@@ -207,6 +216,19 @@ class Tracker:
         return img
 
 
+def circular_hue(counts: np.ndarray) -> tuple[float, float]:
+    """(mean, standard deviation) in hue steps of a histogram over the 180-step hue circle.
+
+    Hue is an angle, so 2 and 178 average to 0, not 90: the mean is the direction of the mean
+    phasor, in [0, 180); the spread is the circular standard deviation √(2 ln(1/R)), R its length.
+    """
+    mean = counts @ _HUE_PHASE / counts.sum()
+    length = float(np.clip(abs(mean), np.finfo(float).tiny, 1.0))
+    to_steps = HUE_CIRCLE / (2 * np.pi)
+    hue = float(np.angle(mean) * to_steps) % HUE_CIRCLE % HUE_CIRCLE   # −1e-17 % 180 is 180.0: wrap again
+    return hue, float(np.sqrt(2 * np.log(1 / length)) * to_steps)
+
+
 def _observation(name: str, names: tuple[str, ...], units: tuple[str, ...],
                  feats: dict[str, float] | None) -> Observation:
     if feats is None:
@@ -216,7 +238,7 @@ def _observation(name: str, names: tuple[str, ...], units: tuple[str, ...],
 
 def _derive(op: str, a: str, b: str | None, measured: dict[str, dict[str, float]]) -> float:
     if op == "distance":
-        pa, pb = (np.array([measured[o][c] for c in "xyz"]) for o in (a, b))
+        pa, pb = (np.array([measured[o][c] for c in ("X", "Y", "Z")]) for o in (a, b))
         return float(np.linalg.norm(pa - pb))
     def value(ref: str) -> float:
         obj, _, feature = ref.partition(".")

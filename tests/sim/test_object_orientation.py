@@ -63,7 +63,7 @@ def test_the_camera_draws_the_turned_bar_at_the_angle_the_tracker_reads(demos_wo
         (bar,) = tracker.process(rgb, depth)
         f = bar.as_dict()
         assert bar.valid and abs(f["angle"] - angle) < 3.0, f"turned {angle}°, seen {f['angle']:.1f}°"
-        assert np.linalg.norm([f["x"] - 660, f["y"] + 200, f["z"] - 420]) < 10.0   # mm, root frame
+        assert np.linalg.norm([f["X"] - 660, f["Y"] + 200, f["Z"] - 420]) < 10.0   # mm, root frame
 
 
 @pytest.mark.timeout(60)

@@ -79,4 +79,4 @@ def test_clean_camera_sees_the_circle_and_measures_the_marker_in_mm(teo) -> None
     for point in circle:
         world.set_pose("marker", point)
         seen = _features(tracker, world, camera)
-        assert np.linalg.norm([seen[c] for c in "xyz"] - 1000.0 * point) < 5.0, (point, seen)
+        assert np.linalg.norm([seen[c] for c in "XYZ"] - 1000.0 * point) < 5.0, (point, seen)

@@ -29,11 +29,11 @@ objects:
 @pytest.mark.parametrize("text,expected", [
     (CONFIG.replace("lo: [20", "lo: [40"), r":6: objects\[0\]\.colour\.hsv\[0\]: .*H range \[40, 35\]"),
     (CONFIG.replace("hi: [35, 255, 255]", "hi: [35, 300, 255]"), r":6: objects\[0\]\.colour\.hsv\[0\]: .*S range"),
-    (CONFIG.replace("[u, v, area]", "[u, x]"), r"unknown feature\(s\) \['x'\]"),
+    (CONFIG.replace("[u, v, area]", "[u, X]"), r"unknown feature\(s\) \['X'\].*X Y Z need camera\.depth: true"),
     (CONFIG.replace("hsv:\n        - {lo: [20, 150, 150], hi: [35, 255, 255]}", "algorithm: pinkMinusRed"),
      r":5: objects\[0\]\.colour\.algorithm"),
     (CONFIG + "derived:\n  - {name: d, features: [{name: q, op: distance, a: marker, b: ghost}]}\n",
-     r"'marker' is not an object \(blobs: 1\) with x y z"),
+     r"'marker' is not an object \(blobs: 1\) with X Y Z"),
     ("objects: [{name: 'a/b', colour: {algorithm: redMinusGreen}}]", r"invalid object name 'a/b'"),
 ])
 def test_bad_config_is_reported_with_file_line_and_field(tmp_path: Path, text: str, expected: str) -> None:
@@ -84,15 +84,15 @@ def test_cgda_track_an_image_folder_with_depth_writes_a_file(tmp_path: Path) -> 
         cv2.imwrite(str(tmp_path / "rgb" / f"f{i}.png"), cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR))
         cv2.imwrite(str(tmp_path / "depth" / f"f{i}.png"), depth)
     (tmp_path / "c.yaml").write_text(CONFIG.replace("{depth: false}", "{depth: true}")
-                                     .replace("[u, v, area]", "[z]") + "    depth_offset: 28\n"
+                                     .replace("[u, v, area]", "[Z]") + "    depth_offset: 28\n"
                                      + f"extrinsics: {cam.pose.tolist()}\n")
     out = tmp_path / "features.txt"
     r = _cgda("track", str(tmp_path / "rgb"), "--config", str(tmp_path / "c.yaml"), "--depth",
               str(tmp_path / "depth"), "--output", str(out))
     assert r.returncode == 0, r.stderr
     lines = out.read_text().splitlines()
-    assert len(lines) == 2 and lines[0].startswith("frame 0 t=0.000 | marker: z=")
-    zs = [float(line.split("z=")[1]) for line in lines]
+    assert len(lines) == 2 and lines[0].startswith("frame 0 t=0.000 | marker: Z=")
+    zs = [float(line.split("Z=")[1]) for line in lines]
     assert abs(zs[0] - 700) < 10 and abs(zs[1] - 900) < 10
 
 

@@ -15,7 +15,7 @@ def test_merged_region_centroid_spans_every_piece() -> None:
     cam = camera()
     arm = Primitive("box", np.array([0.05, 0.9, 0.05]), pose(1.0, 0.0, 0.8), (90, 90, 90))   # in front
     rgb, depth = cam.render(wall({0, 3, 12, 15}) + [arm])    # the four corners: four separate pieces
-    paint = {"name": "paint", "colour": BLUE_HSV, "features": ["y", "z"], "min_area": 50}
+    paint = {"name": "paint", "colour": BLUE_HSV, "features": ["Y", "Z"], "min_area": 50}
     merged = Tracker(config([{**paint, "merge": True}], cam=cam)).process(rgb, depth)[0]
     largest = Tracker(config([paint], cam=cam)).process(rgb, depth)[0]
     centre_mm = np.array([0.0, 800.0])                       # the wall's centre (y, z) in the root frame

@@ -47,8 +47,11 @@ def test_module_tracks_bus_frames_with_their_stamps_and_survives_bad_ones(bus, t
     f = feats.recv(timeout=5)
     assert f is not None and f.valid and f.stamp == 100.0 and f.object == "marker"
     got = dict(zip(f.names, f.values))
-    assert np.linalg.norm([got["x"], got["y"], got["z"]] - np.array(centre) * 1000) < 10
-    assert "mm" in f.units and debug.recv(timeout=5) is not None
+    assert np.linalg.norm([got["X"], got["Y"], got["Z"]] - np.array(centre) * 1000) < 10
+    units = dict(zip(f.names, f.units))                                # one unit per name, as the schema says
+    assert len(f.units) == len(f.names) == f.values.size
+    assert units["X"] == units["Y"] == units["Z"] == "mm" and units["area"] == "px2" and units["hue"] == "hue"
+    assert debug.recv(timeout=5) is not None
 
     send(*_images(empty_rgb, empty_depth, 101.0))                      # nothing there: invalid, NaN
     f = feats.recv(timeout=5)

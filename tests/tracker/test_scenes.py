@@ -39,7 +39,7 @@ def seen(teo, scene: str | Path, config: Path, objects: list[str]) -> tuple[dict
 def test_the_blocks_scene_camera_sees_both_blocks_where_they_are(teo) -> None:
     f, world = seen(teo, "blocks", CONFIGS / "blocks.yaml", ["red", "green"])
     for name, feats in f.items():
-        err = np.linalg.norm([feats["x"], feats["y"], feats["z"]] - world.pose(name) * 1000)
+        err = np.linalg.norm([feats["X"], feats["Y"], feats["Z"]] - world.pose(name) * 1000)
         assert err < 15.0, f"{name}: {err:.1f} mm"
 
 
@@ -50,4 +50,4 @@ def test_the_demos_scene_camera_sees_marker_bar_and_blocks(teo) -> None:
     seen(teo, scene, ROOT / "modules" / "camera_tracker" / "configs" / "rotate.yaml", ["bar"])
     f, world = seen(teo, scene, CONFIGS / "blocks.yaml", ["red", "green"])
     for name in ("red", "green"):                                           # not the blue bar
-        assert np.linalg.norm([f[name][c] for c in "xyz"] - world.pose(name) * 1000) < 15.0
+        assert np.linalg.norm([f[name][c] for c in "XYZ"] - world.pose(name) * 1000) < 15.0

@@ -22,7 +22,7 @@ def test_3d_centroid_in_the_root_frame_within_10_mm_at_1_m(shape: str, size: lis
         (obs,) = tracker.process(rgb, depth)
         f = obs.as_dict()
         assert obs.valid
-        err = np.linalg.norm([f["x"], f["y"], f["z"]] - np.array(centre) * 1000)
+        err = np.linalg.norm([f["X"], f["Y"], f["Z"]] - np.array(centre) * 1000)
         assert err < 10.0, f"{shape} at {centre}: {err:.1f} mm"
         u, v, _ = cam.project(np.array(centre))
         assert abs(f["u"] - u) < 1.5 and abs(f["v"] - v) < 1.5
@@ -67,9 +67,9 @@ def test_painted_percent_counts_only_inside_the_region() -> None:
 def test_block_task_derived_features_and_channel_difference() -> None:
     cam = camera()
     red_at, green_at = np.array([1.0, 0.15, 0.7]), np.array([1.1, -0.1, 0.75])
-    feats = [{"name": n, "op": "value", "a": f"red.{c}"} for n, c in (("x1", "x"), ("y1", "y"), ("z1", "z"))]
-    feats += [{"name": "dx", "op": "diff", "a": "red.x", "b": "green.x"},
-              {"name": "ady", "op": "absdiff", "a": "red.y", "b": "green.y"},
+    feats = [{"name": n, "op": "value", "a": f"red.{c}"} for n, c in (("x1", "X"), ("y1", "Y"), ("z1", "Z"))]
+    feats += [{"name": "dx", "op": "diff", "a": "red.X", "b": "green.X"},
+              {"name": "ady", "op": "absdiff", "a": "red.Y", "b": "green.Y"},
               {"name": "dist", "op": "distance", "a": "red", "b": "green"}]
     tracker = Tracker(config(
         [{"name": "red", "colour": {"algorithm": "redMinusGreen", "threshold": 55}, "depth_offset": 30},

@@ -11,24 +11,24 @@ objects:
   - name: red
     colour: {algorithm: redMinusGreen, threshold: 55}
     depth_offset: 30
-    features: [x, y, z]
+    features: [X, Y, Z]
   - name: green
     colour: {algorithm: greenMinusRed, threshold: 55}
     depth_offset: 30
-    features: [x, y, z]
+    features: [X, Y, Z]
 derived:
   - name: blocks
     features:
-      - {name: x1, op: value, a: red.x}
-      - {name: y1, op: value, a: red.y}
-      - {name: z1, op: value, a: red.z}
-      - {name: x2, op: value, a: green.x}
-      - {name: y2, op: value, a: green.y}
-      - {name: z2, op: value, a: green.z}
-      - {name: x1-x2, op: diff, a: red.x, b: green.x}
-      - {name: y1-y2, op: diff, a: red.y, b: green.y}
-      - {name: z1-z2, op: diff, a: red.z, b: green.z}
-      - {name: "|x1-x2|", op: absdiff, a: red.x, b: green.x}
-      - {name: "|y1-y2|", op: absdiff, a: red.y, b: green.y}
-      - {name: "|z1-z2|", op: absdiff, a: red.z, b: green.z}
+      - {name: x1, op: value, a: red.X}
+      - {name: y1, op: value, a: red.Y}
+      - {name: z1, op: value, a: red.Z}
+      - {name: x2, op: value, a: green.X}
+      - {name: y2, op: value, a: green.Y}
+      - {name: z2, op: value, a: green.Z}
+      - {name: x1-x2, op: diff, a: red.X, b: green.X}
+      - {name: y1-y2, op: diff, a: red.Y, b: green.Y}
+      - {name: z1-z2, op: diff, a: red.Z, b: green.Z}
+      - {name: "|x1-x2|", op: absdiff, a: red.X, b: green.X}
+      - {name: "|y1-y2|", op: absdiff, a: red.Y, b: green.Y}
+      - {name: "|z1-z2|", op: absdiff, a: red.Z, b: green.Z}
       - {name: dist, op: distance, a: red, b: green}

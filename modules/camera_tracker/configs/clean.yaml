@@ -14,4 +14,4 @@ objects:
       hsv: [{lo: [20, 150, 150], hi: [35, 255, 255]}]
     # a 25 mm sphere: the median depth of its seen half is √½ r ≈ 18 mm in front of its centre
     depth_offset: 18
-    features: [x, y, z]
+    features: [X, Y, Z]

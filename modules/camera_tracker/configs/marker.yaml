@@ -12,4 +12,4 @@ objects:
     colour:
       hsv: [{lo: [20, 150, 150], hi: [35, 255, 255]}]
     depth_offset: 21      # a 30 mm sphere: its median seen depth is ~0.7 r in front of its centre
-    features: [x, y, z]
+    features: [X, Y, Z]

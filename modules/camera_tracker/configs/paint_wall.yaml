@@ -21,9 +21,9 @@ objects:
     colour: {hsv: [{lo: [110, 200, 200], hi: [130, 255, 255]}]}
     merge: true           # one region of every painted piece, also when the arm cuts it in two
     min_area: 50
-    features: [y, z]
+    features: [Y, Z]
 derived:
   - name: painted_region
     features:
-      - {name: painted_Y, op: value, a: paint.y}
-      - {name: painted_Z, op: value, a: paint.z}
+      - {name: painted_Y, op: value, a: paint.Y}
+      - {name: painted_Z, op: value, a: paint.Z}

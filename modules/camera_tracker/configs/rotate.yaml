@@ -13,4 +13,4 @@ objects:
     colour:
       hsv: [{lo: [100, 150, 150], hi: [125, 255, 255]}]
     depth_offset: 10      # the face it turns towards the camera is 1 cm in front of its centre
-    features: [x, y, z, angle]
+    features: [X, Y, Z, angle]
