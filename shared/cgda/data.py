@@ -23,7 +23,7 @@ import numpy as np
 __all__ = [
     "DataError", "DataWarning", "Feature", "Demonstration", "DemonstrationSet", "FileFormat",
     "YarpLog", "read_info", "read_yarp_log", "read_yarp", "read_lab", "read_csv", "read_demonstration", "read_demonstrations",
-    "align_streams", "read_stream_folders", "parse_columns",
+    "align_streams", "read_stream_folders", "read_streams", "parse_columns", "demonstration_files",
 ]
 
 Column = int | str
@@ -171,6 +171,15 @@ class DemonstrationSet(Sequence[Demonstration]):
     def select_features(self, names: Sequence[str]) -> DemonstrationSet:
         return DemonstrationSet._derived([d.select(names) for d in self._demos])
 
+    def pick(self, columns: Sequence[Column] | None = None,
+             limits: Mapping[str, tuple[float, float]] | None = None) -> DemonstrationSet:
+        """The features `columns` (index or name; all when None), with physical `limits`."""
+        first = self._demos[0]
+        names = [first.feature_names[i] for i in _pick(Path(first.source), first.feature_names,
+                                                        columns)]
+        return DemonstrationSet._derived([with_limits(d.select(names), limits or {})
+                                          for d in self._demos])
+
 
 def _warn_identical(labels: Sequence[str], arrays: Sequence[tuple[np.ndarray, ...]],
                     what: str) -> None:
@@ -316,7 +325,9 @@ def read_info(data: str | Path) -> dict[str, str]:
     for line in text.splitlines():
         name, sep, value = line.partition(":")
         if sep and not line.startswith("["):
-            out[name.strip()] = value.strip()
+            key = name.strip()
+            # the units' spacing is kept: "units:  mm" is an empty unit before "mm" (`_units`)
+            out[key] = value.removeprefix(" ") if key == "units" else value.strip()
     return out
 
 
@@ -340,11 +351,32 @@ def read_yarp_log(path: str | Path) -> YarpLog:
     info = read_info(path)
     width = values.shape[1]
     names = info.get("names", "").split() or _column_names(width)
-    units = info.get("units", "").split() or [""] * width
+    units = _units(path, info.get("units", ""), names)
     if len(names) != width or len(units) != width:
         raise DataError(f"{path.parent / INFO_FILE}: {len(names)} names / {len(units)} units for "
                         f"{width} value columns in {path}")
     return YarpLog(t, values, tuple(map(Feature, names, units)), info, path)
+
+
+def _units(path: Path, line: str, names: Sequence[str]) -> list[str]:
+    """The units of `names` from an info.log's `units:` value.
+
+    A recorder joins the units with single spaces, so an empty unit shows as a doubled space;
+    a line with fewer units than names (older tracker recordings gave only `dist` one) is
+    read by those positions when they fit, else as no units, with a `DataWarning`.
+    """
+    units = line.split()
+    if not units:
+        return [""] * len(names)
+    if len(units) >= len(names):
+        return units
+    by_position = line.split(" ")
+    read = by_position if len(by_position) == len(names) else [""] * len(names)
+    given = [f"{n} [{u}]" for n, u in zip(names, read) if u]
+    warnings.warn(f"{path.parent / INFO_FILE}: {len(units)} unit(s) for {len(names)} names; "
+                  f"read as {', '.join(given) if given else 'no units'}, the rest without a "
+                  f"unit", DataWarning, stacklevel=4)
+    return read
 
 
 def read_yarp(path: str | Path, columns: Sequence[Column] | None = None,
@@ -449,12 +481,62 @@ def read_demonstrations(paths: Sequence[str | Path], format: FileFormat | str = 
 
 def with_limits(demo: Demonstration, limits: Mapping[str, tuple[float, float]]) -> Demonstration:
     """`demo` with physical limits set on the named features."""
+    if not limits:
+        return demo
     unknown = set(limits) - set(demo.feature_names)
     if unknown:
         raise DataError(f"{demo.source}: limits given for unknown feature(s) {sorted(unknown)}")
     features = tuple(Feature(f.name, f.unit, tuple(map(float, limits[f.name])))
                      if f.name in limits else f for f in demo.features)
     return Demonstration(demo.t, demo.values, features, demo.source)
+
+
+DEMO_SUFFIXES = (".csv", ".log", ".txt")
+RECORDED = "data.log"
+"""The file the recorder (and datadumper) writes per key, beside its `info.log`."""
+_DEMO_FOLDER = re.compile(r"^\d{3,}$")  # the recorder's demonstration folders: 001, 002, …
+
+
+def demonstration_files(sources: Sequence[str | Path]) -> list[Path]:
+    """Files given one by one or as folders, one file per demonstration.
+
+    A folder holding recordings (`<action>/<NNN>/<key>/data.log`, as `modules/recorder`
+    writes them) gives its `data.log` files, one per demonstration folder `NNN` (or the
+    folder itself); any other folder gives its *.csv / *.log / *.txt, `info.log` excepted.
+    """
+    files: list[Path] = []
+    for source in sources:
+        path = Path(source)
+        if path.is_file():
+            files.append(path)
+        elif path.is_dir():
+            files += _folder_files(path)
+        else:
+            raise DataError(f"{path}: no such file or folder")
+    return files
+
+
+def _folder_files(folder: Path) -> list[Path]:
+    by_demo: dict[Path, list[Path]] = {}
+    for f in sorted(folder.rglob(RECORDED), key=lambda f: _natural(f.as_posix())):
+        demo = next((p for p in f.relative_to(folder).parents if _DEMO_FOLDER.match(p.name)),
+                    Path("."))
+        by_demo.setdefault(folder / demo, []).append(f)
+    for demo, found in by_demo.items():
+        if len(found) > 1:
+            streams = sorted(f.parent.relative_to(demo).as_posix() for f in found)
+            raise DataError(f"{demo}: {len(found)} recorded streams ({', '.join(streams)}); a "
+                            f"demonstration is one file here: give one stream's {RECORDED} "
+                            f"files, or merge the streams (cgda learn --streams)")
+    if by_demo:
+        return [found[0] for found in by_demo.values()]
+    loose = sorted((f for f in folder.iterdir()
+                    if f.is_file() and f.suffix in DEMO_SUFFIXES and f.name != INFO_FILE),
+                   key=lambda f: _natural(f.name))
+    if not loose:
+        raise DataError(f"{folder}: no demonstration files ({RECORDED} under it, or "
+                        f"{' / '.join('*' + x for x in DEMO_SUFFIXES)})")
+    return loose
 
 
 # --------------------------------------------------------------------------------- alignment
@@ -533,21 +615,89 @@ def read_stream_folders(action_dir: str | Path, pattern: str = "data-*.log",
     by_stream: dict[str, dict[str, Path]] = {}
     for f in files:
         by_stream.setdefault(f.parent.relative_to(root).as_posix(), {})[f.name] = f
+    return _merged(_by_name(root, by_stream), format, names, units, period)
+
+
+def read_streams(sources: Sequence[str | Path], streams: Sequence[str],
+                 pattern: str = "data*.log", format: FileFormat | str = FileFormat.AUTO,
+                 period: float | None = None) -> DemonstrationSet:
+    """Demonstrations whose `streams` (folders, e.g. `teo/rightArm`) are merged by timestamp.
+
+    Each source is one of
+    - a folder holding the stream folders, each with one file per demonstration matching
+      `pattern`, files of one demonstration sharing their name (`iron/` of icra2018, or one
+      recorded demonstration `001/` with `<stream>/data.log`);
+    - a folder of such folders (a recorded action: `clean/001`, `clean/002`, …);
+    - `FOLDER/NAME`: the file NAME in each stream folder of FOLDER (one demonstration).
+    Streams are aligned as `align_streams` does, clock offsets reported as a `DataWarning`.
+    """
+    if not streams:
+        raise DataError("no streams given to merge")
+    groups: list[tuple[str, dict[str, Path]]] = []
+    for source in map(Path, sources):
+        if source.is_dir() and all((source / s).is_dir() for s in streams):
+            groups += _stream_files(source, streams, pattern)
+        elif source.is_dir():
+            demos = sorted((d for d in source.iterdir()
+                            if d.is_dir() and all((d / s).is_dir() for s in streams)),
+                           key=lambda d: _natural(d.name))
+            if not demos:
+                missing = [s for s in streams if not (source / s).is_dir()]
+                raise DataError(f"{source}: no stream folder(s) {missing}, nor sub-folders "
+                                f"holding {list(streams)}")
+            for d in demos:
+                groups += _stream_files(d, streams, pattern)
+        else:
+            missing = [s for s in streams if not (source.parent / s / source.name).is_file()]
+            if missing:
+                raise DataError(f"{source}: no such file or folder, and no "
+                                f"{source.name} in stream folder(s) {missing} of {source.parent}")
+            groups.append((source.as_posix(),
+                           {s: source.parent / s / source.name for s in streams}))
+    return _merged(groups, format, None, None, period)
+
+
+def _stream_files(folder: Path, streams: Sequence[str], pattern: str
+                  ) -> list[tuple[str, dict[str, Path]]]:
+    """The demonstrations of the stream folders `streams` of `folder`, by file name."""
+    by_stream = {}
+    for stream in streams:
+        found = {f.name: f for f in sorted((folder / stream).glob(pattern))
+                 if f.is_file() and f.name != INFO_FILE}
+        if not found:
+            raise DataError(f"{folder / stream}: no files matching {pattern!r}")
+        by_stream[stream] = found
+    return _by_name(folder, by_stream)
+
+
+def _by_name(root: Path, by_stream: Mapping[str, Mapping[str, Path]]
+             ) -> list[tuple[str, dict[str, Path]]]:
+    """One (label, stream -> file) per file name, which every stream must have."""
     demo_names = sorted(set().union(*(s.keys() for s in by_stream.values())), key=_natural)
     for stream, found in by_stream.items():
         missing = [d for d in demo_names if d not in found]
         if missing:
             raise DataError(f"{root / stream}: missing {missing} present in other streams")
-    loaded: dict[str, dict[str, Demonstration]] = {}
-    for stream, found in by_stream.items():
-        loaded[stream] = {d: _named(read_demonstration(found[d], format), stream, names, units)
-                          for d in demo_names}
-        _warn_identical([found[d].as_posix() for d in demo_names],
-                        [(loaded[stream][d].t, loaded[stream][d].values) for d in demo_names],
+    return [(f"{root.as_posix()}/*/{d}", {s: by_stream[s][d] for s in by_stream})
+            for d in demo_names]
+
+
+def _merged(groups: Sequence[tuple[str, Mapping[str, Path]]], format: FileFormat | str,
+            names: Mapping[str, Sequence[str]] | None,
+            units: Mapping[str, Sequence[str]] | None, period: float | None
+            ) -> DemonstrationSet:
+    """The demonstrations of `groups` (label, stream -> file), each stream read and named,
+    identical files within a stream reported, then aligned."""
+    if not groups:
+        raise DataError("no demonstrations to merge")
+    loaded = [{s: _named(read_demonstration(f, format), s, names, units) for s, f in files.items()}
+              for _, files in groups]
+    for stream in groups[0][1]:
+        _warn_identical([files[stream].as_posix() for _, files in groups],
+                        [(d[stream].t, d[stream].values) for d in loaded],
                         f"stream {stream}: files")
-    demos = [align_streams({s: loaded[s][d] for s in by_stream}, period,
-                           source=f"{root.as_posix()}/*/{d}") for d in demo_names]
-    return DemonstrationSet(demos)
+    return DemonstrationSet([align_streams(d, period, source=label)
+                             for (label, _), d in zip(groups, loaded)])
 
 
 def _named(demo: Demonstration, stream: str, names: Mapping[str, Sequence[str]] | None,

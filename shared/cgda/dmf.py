@@ -9,17 +9,28 @@ and `Mapping.TOTAL` (divided by the grand total, which leaves z-scores unchanged
 
 Selectors follow fit -> attributes: after `fit`, `scores_`, `kept_`, `discarded_` and the
 intermediate matrices are available for reports and plots.
+
+Few demonstrations or features: a filter never leaves fewer signals than the next block needs
+(`keep_at_least`: 2 demonstrations for feature selection and generalization, 1 feature); the
+best-scoring ones it would discard are kept back with a `DataWarning`. `select` skips, with a
+warning, a selector that cannot work on the set: demonstration selection below 3
+demonstrations, feature selection below 2 demonstrations or when the filter would discard some
+feature whatever the data (a z-score over n values always has one at 1/sqrt(n-1) or more, so
+alpha = 0.5 needs 5 features). `strict=True` turns both into errors: the thesis's blocks as
+given, no fallback.
 """
 from __future__ import annotations
 
+import math
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from enum import StrEnum
-from typing import Protocol
+from typing import Protocol, TypeVar
 
 import numpy as np
 
-from .data import DataError, DemonstrationSet
+from .data import DataError, DataWarning, DemonstrationSet
 from .dtw import dtw_matrix, euclidean_matrix
 
 __all__ = ["Normalization", "Reduction", "Dissimilarity", "Mapping", "ZScoreFilter",
@@ -112,6 +123,10 @@ class Filter(Protocol):
 
     def scores(self, values: np.ndarray) -> np.ndarray: ...
 
+    def can_keep_all(self, n: int) -> bool:
+        """Whether some n unequal values all score at or below the threshold."""
+        ...
+
 
 @dataclass(frozen=True)
 class ZScoreFilter:
@@ -130,6 +145,10 @@ class ZScoreFilter:
     def scores(self, values: np.ndarray) -> np.ndarray:
         std = values.std()
         return np.zeros_like(values) if std == 0 else (values - values.mean()) / std
+
+    def can_keep_all(self, n: int) -> bool:
+        """n z-scores have mean 0 and mean square 1, so the largest is >= 1/sqrt(n-1)."""
+        return n < 2 or 1.0 / math.sqrt(n - 1) <= self.alpha
 
 
 @dataclass(frozen=True)
@@ -154,6 +173,10 @@ class MedianMADFilter:
         if scale == 0:
             scale = 1.2533 * np.mean(np.abs(deviation))
         return np.zeros_like(values) if scale == 0 else deviation / scale
+
+    def can_keep_all(self, n: int) -> bool:
+        """Values split in two equal halves score +-1/1.4826 at any n."""
+        return n < 2 or 1.0 / 1.4826 <= self.k
 
 
 @dataclass(frozen=True)
@@ -196,11 +219,30 @@ def _final_scores(n: int, passes: list[PassResult]) -> np.ndarray:
     return scores
 
 
-def _kept(n: int, passes: list[PassResult]) -> np.ndarray:
+def _kept(labels: Sequence[str], passes: list[PassResult], minimum: int, strict: bool,
+          what: str) -> tuple[np.ndarray, np.ndarray]:
+    """The kept mask of the last pass and the signals kept back so that `minimum` remain:
+    the best-scoring (lowest z) of those the last pass discarded, with a `DataWarning`
+    (a `DataError` when `strict`)."""
     last = passes[-1]
-    mask = np.zeros(n, dtype=bool)
+    mask = np.zeros(len(labels), dtype=bool)
     mask[last.indices[last.kept]] = True
-    return mask
+    short = min(minimum, len(labels)) - int(mask.sum())
+    if short <= 0:
+        return mask, np.array([], dtype=int)
+    kept = [labels[i] for i in np.flatnonzero(mask)]
+    message = (f"{what}: the filter keeps {len(kept)} of {len(labels)} "
+               f"({', '.join(kept) or 'none'}) but at least {minimum} must remain")
+    if strict:
+        raise DataError(message)
+    order = np.argsort(last.scores[~last.kept], kind="stable")
+    back = np.sort(last.indices[~last.kept][order[:short]])
+    mask[back] = True
+    scores = dict(zip(last.indices.tolist(), last.scores.tolist()))
+    warnings.warn(f"{message}; kept back the best-scoring "
+                  f"{', '.join(f'{labels[i]} (z {scores[i]:+.2f})' for i in back)}",
+                  DataWarning, stacklevel=4)
+    return mask, back
 
 
 @dataclass
@@ -213,9 +255,19 @@ class DemonstrationSelector:
     mapping: Mapping | str = Mapping.SUM
     filter: Filter = field(default_factory=ZScoreFilter)
     passes: int = 1
+    keep_at_least: int = 2  # what feature selection and generalization need
+    strict: bool = False
+
+    def skip_reason(self, demos: DemonstrationSet) -> str | None:
+        """Why this selector cannot work on `demos` (None when it can)."""
+        if len(demos) < 3:
+            return (f"demonstration selection needs at least 3 demonstrations to tell an "
+                    f"outlier; got {len(demos)} ({', '.join(demos.sources)})")
+        return None
 
     def fit(self, demos: DemonstrationSet) -> DemonstrationSelector:
-        """Sets signals_, distance_matrix_, passes_, values_, scores_, kept_, discarded_."""
+        """Sets signals_, distance_matrix_, passes_, values_, scores_, kept_, discarded_ and
+        kept_back_ (indices the filter discarded but `keep_at_least` kept)."""
         demos.require(3, "demonstration selection")
         self.signals_ = reduce(normalize(demos, self.normalization), self.reduction)
         self.distance_matrix_ = distance_matrix(self.signals_, self.dissimilarity)
@@ -223,7 +275,8 @@ class DemonstrationSelector:
                                       self.passes)
         self.values_ = self.passes_[0].values
         self.scores_ = _final_scores(len(demos), self.passes_)
-        mask = _kept(len(demos), self.passes_)
+        mask, self.kept_back_ = _kept(demos.sources, self.passes_, self.keep_at_least,
+                                      self.strict, "demonstration selection")
         self.kept_ = np.flatnonzero(mask)
         self.discarded_ = np.flatnonzero(~mask)
         return self
@@ -242,10 +295,27 @@ class FeatureSelector:
     mapping: Mapping | str = Mapping.SUM
     filter: Filter = field(default_factory=ZScoreFilter)
     passes: int = 1
+    keep_at_least: int = 1  # an action needs a feature
+    strict: bool = False
+
+    def skip_reason(self, demos: DemonstrationSet) -> str | None:
+        """Why this selector cannot work on `demos` (None when it can): too few
+        demonstrations or features, or so few features that the filter would discard one
+        whatever the data (then it cannot tell relevant from irrelevant)."""
+        names = ", ".join(demos.feature_names)
+        if len(demos) < 2:
+            return f"feature selection needs at least 2 demonstrations; got {demos.sources[0]}"
+        if len(demos.features) < 2:
+            return f"feature selection needs at least 2 features; {demos.sources[0]} has {names}"
+        if not self.filter.can_keep_all(len(demos.features)):
+            return (f"feature selection: with {len(demos.features)} features ({names}) the "
+                    f"{type(self.filter).__name__} (threshold {self.filter.threshold:g}) would "
+                    f"discard at least one whatever the data")
+        return None
 
     def fit(self, demos: DemonstrationSet) -> FeatureSelector:
-        """Sets feature_names_, matrices_ (M, R, R), passes_, values_, scores_, kept_ and
-        discarded_ (names)."""
+        """Sets feature_names_, matrices_ (M, R, R), passes_, values_, scores_, kept_,
+        discarded_ and kept_back_ (names)."""
         demos.require(2, "feature selection")
         if len(demos.features) < 2:
             raise DataError(f"feature selection needs at least 2 features; "
@@ -260,10 +330,12 @@ class FeatureSelector:
         self.passes_ = _filter_passes(np.diag(totals), self.mapping, self.filter, self.passes)
         self.values_ = self.passes_[0].values
         self.scores_ = _final_scores(len(totals), self.passes_)
-        mask = _kept(len(totals), self.passes_)
+        mask, back = _kept(demos.feature_names, self.passes_, self.keep_at_least, self.strict,
+                           "feature selection")
         names = np.array(demos.feature_names)
         self.kept_ = tuple(names[mask].tolist())
         self.discarded_ = tuple(names[~mask].tolist())
+        self.kept_back_ = tuple(names[back].tolist())
         return self
 
     def params(self) -> dict[str, object]:
@@ -281,24 +353,44 @@ def _params(selector: DemonstrationSelector | FeatureSelector) -> dict[str, obje
     return out
 
 
+_S = TypeVar("_S", DemonstrationSelector, FeatureSelector)
+
+
 @dataclass(frozen=True)
 class Selection:
-    """Result of DMF: demonstrations first, then features on the kept ones (thesis 3.2)."""
+    """Result of DMF: demonstrations first, then features on the kept ones (thesis 3.2).
+
+    A selector that was given but could not work on the set is None, and `skipped` says why.
+    """
 
     demonstrations: DemonstrationSelector | None
     features: FeatureSelector | None
     selected: DemonstrationSet
+    skipped: tuple[str, ...] = ()
 
 
 def select(demos: DemonstrationSet,
            demonstration_selector: DemonstrationSelector | None = None,
            feature_selector: FeatureSelector | None = None) -> Selection:
-    """Runs the selectors given (None skips one) in the thesis's order."""
+    """Runs the selectors given (None skips one) in the thesis's order.
+
+    The one rule the command line and the planner share: a selector that cannot work on the
+    set (its `skip_reason`) is skipped with a `DataWarning`, unless it is `strict`, when its
+    `fit` raises instead.
+    """
+    skipped: list[str] = []
+
+    def runs(selector: _S | None, on: DemonstrationSet) -> _S | None:
+        reason = None if selector is None or selector.strict else selector.skip_reason(on)
+        if reason is None:
+            return selector
+        warnings.warn(f"{reason}; skipped", DataWarning, stacklevel=3)
+        skipped.append(reason)
+        return None
+
     selected = demos
-    if demonstration_selector is not None:
-        demonstration_selector.fit(demos)
-        selected = demos.subset(demonstration_selector.kept_)
-    if feature_selector is not None:
-        feature_selector.fit(selected)
-        selected = selected.select_features(feature_selector.kept_)
-    return Selection(demonstration_selector, feature_selector, selected)
+    if (ds := runs(demonstration_selector, demos)) is not None:
+        selected = demos.subset(ds.fit(demos).kept_)
+    if (fs := runs(feature_selector, selected)) is not None:
+        selected = selected.select_features(fs.fit(selected).kept_)
+    return Selection(ds, fs, selected, tuple(skipped))

@@ -157,26 +157,26 @@ def learn(demos: DemonstrationSet, name: str,
           demonstration_selector: DemonstrationSelector | None = None,
           feature_selector: FeatureSelector | None = None,
           generalizer: Generalizer | None = None) -> tuple[GeneralizedAction, Selection]:
-    """DMF (the selectors given; None skips one) then generalization, with full provenance."""
+    """DMF (the selectors given; None skips one, `dmf.select` skips one that cannot work on
+    `demos`) then generalization, with full provenance."""
     selection = select(demos, demonstration_selector, feature_selector)
     used = selection.selected
     prov = Provenance(used.sources, tuple(used.durations.tolist()))
     params: dict[str, object] = {"demonstration_selection": None, "feature_selection": None}
-    if demonstration_selector is not None:
-        scores = demonstration_selector.scores_
+    if selection.skipped:
+        params["skipped"] = list(selection.skipped)
+    if (ds := selection.demonstrations) is not None:
         prov = replace(prov,
                        discarded_demonstrations=tuple(
-                           (demos.sources[i], float(scores[i]))
-                           for i in demonstration_selector.discarded_),
-                       demonstration_scores=tuple(
-                           float(scores[i]) for i in demonstration_selector.kept_))
-        params["demonstration_selection"] = demonstration_selector.params()
-    if feature_selector is not None:
-        z = {n: float(s) for n, s in zip(demos.feature_names, feature_selector.scores_)}
+                           (demos.sources[i], float(ds.scores_[i])) for i in ds.discarded_),
+                       demonstration_scores=tuple(float(ds.scores_[i]) for i in ds.kept_))
+        params["demonstration_selection"] = ds.params()
+    if (fs := selection.features) is not None:
+        z = {n: float(s) for n, s in zip(fs.feature_names_, fs.scores_)}
         prov = replace(prov,
-                       feature_scores=tuple((n, z[n]) for n in feature_selector.kept_),
-                       discarded_features=tuple((n, z[n]) for n in feature_selector.discarded_))
-        params["feature_selection"] = feature_selector.params()
+                       feature_scores=tuple((n, z[n]) for n in fs.kept_),
+                       discarded_features=tuple((n, z[n]) for n in fs.discarded_))
+        params["feature_selection"] = fs.params()
     prov = replace(prov, parameters=params)
     model = (generalizer or Generalizer()).fit(used, name, prov).model_
     return model, selection

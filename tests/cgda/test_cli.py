@@ -110,3 +110,19 @@ def test_warnings_go_to_stderr_and_json_stays_exact(block_files, tmp_path):
     assert out.exit_code == 0, out.output
     assert "warning:" in out.stderr and "identical" in out.stderr
     assert np.isfinite([d["z"] for d in json.loads(out.stdout)["demonstrations"]]).all()
+
+
+def test_few_features_skip_feature_selection_unless_strict(block_files, tmp_path):
+    args = ["select", *block_files[:5], "--columns", "0,1,2", "--json"]
+    out = CliRunner().invoke(app, args)
+    assert out.exit_code == 0, out.output
+    data = json.loads(out.stdout)
+    assert "features" not in data and "col0, col1, col2" in data["skipped"][0]
+    assert "warning: feature selection: with 3 features" in out.stderr
+    strict = CliRunner().invoke(app, [*args, "--strict"])
+    assert strict.exit_code == 0, strict.output
+    strict_data = json.loads(strict.stdout)
+    assert strict_data["skipped"] == [] and sum(not f["kept"] for f in strict_data["features"]) >= 1
+    two = CliRunner().invoke(app, ["learn", *block_files[:2], "--name", "two", "--library", str(tmp_path),
+                                     "--strict"])
+    assert two.exit_code == 2 and "demonstration selection needs at least 3 demonstrations" in two.stderr

@@ -127,15 +127,15 @@ def _recorded(folder, demo, names: str, units: str):
 
 
 def test_yarp_logs_take_names_and_units_from_the_info_log_beside_them(tmp_path, demo):
-    data = _recorded(tmp_path / "001", demo, "x y z", "mm mm mm")
+    data = _recorded(tmp_path / "001", demo, "X Y Z", "mm mm mm")
     read = read_demonstration(data)
-    assert read.feature_names == ("x", "y", "z") and [f.unit for f in read.features] == ["mm"] * 3
+    assert read.feature_names == ("X", "Y", "Z") and [f.unit for f in read.features] == ["mm"] * 3
     np.testing.assert_allclose(read.values, demo.values[:, :3], atol=1e-6)
     by_index = read_demonstration(data, "yarp", parse_columns("2,0"))
-    by_name = read_demonstration(data, "yarp", parse_columns("z,x"))
-    assert by_index.feature_names == by_name.feature_names == ("z", "x")
+    by_name = read_demonstration(data, "yarp", parse_columns("Z,X"))
+    assert by_index.feature_names == by_name.feature_names == ("Z", "X")
     np.testing.assert_array_equal(by_index.values, by_name.values)
-    with pytest.raises(DataError, match=r"no column named 'col0'; columns are \['x', 'y', 'z'\]"):
+    with pytest.raises(DataError, match=r"no column named 'col0'; columns are \['X', 'Y', 'Z'\]"):
         read_demonstration(data, "yarp", ["col0"])
     log = read_yarp_log(data)
     assert (log.info["key"], log.info["object"], log.info["samples"]) == ("tracker/red/features", "red",
@@ -143,7 +143,7 @@ def test_yarp_logs_take_names_and_units_from_the_info_log_beside_them(tmp_path, 
 
 
 def test_an_info_log_that_does_not_fit_its_data_is_named(tmp_path, demo):
-    data = _recorded(tmp_path / "001", demo, "x y", "mm mm")
+    data = _recorded(tmp_path / "001", demo, "X Y", "mm mm")
     with pytest.raises(DataError, match=r"001/info\.log: 2 names / 2 units for 3 value columns in .*001/data\.log"):
         read_demonstration(data)
 

@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from shared.cgda.data import DataError
+from shared.cgda.data import DataError, DataWarning
 from shared.cgda.dmf import (DemonstrationSelector, FeatureSelector, Mapping, MedianMADFilter,
                              Normalization, ZScoreFilter, normalize, reduce, select)
 from shared.cgda.synthetic import BLOCK_LIMITS, block_moving
@@ -109,3 +109,58 @@ def test_reductions(blocks):
 def test_euclidean_dissimilarity_also_finds_the_wrong_demonstrations(blocks):
     ds = DemonstrationSelector(dissimilarity="euclidean").fit(blocks)
     assert ds.discarded_.tolist() == [8, 9]
+
+
+def _constant_demos(levels, features=("a", "b")):
+    """Demonstrations, 2 s long, whose k-th feature sits at (k + 1) x their `levels`."""
+    from shared.cgda.data import Demonstration, DemonstrationSet, Feature
+    t = np.linspace(0.0, 2.0, 30)
+    return DemonstrationSet([Demonstration(t, np.tile(level * np.arange(1.0, len(features) + 1), (30, 1)),
+                                           tuple(map(Feature, features)), f"d{k}")
+                             for k, level in enumerate(levels)])
+
+
+def test_a_filter_that_would_leave_one_demonstration_keeps_back_the_best_scoring_one():
+    # row sums 15.5, 10.5, 16 (x DTW's 1/2): z = +0.60, -1.41, +0.81; alpha 0.5 keeps d1 only
+    demos = _constant_demos([0.0, 5.0, 10.5])
+    with pytest.warns(DataWarning, match=r"demonstration selection: the filter keeps 1 of 3 \(d1\) but at "
+                                         r"least 2 must remain; kept back the best-scoring d0 \(z \+0\.60\)"):
+        ds = DemonstrationSelector().fit(demos)
+    assert ds.kept_.tolist() == [0, 1] and ds.discarded_.tolist() == [2] and ds.kept_back_.tolist() == [0]
+    assert ds.scores_[0] > 0.5                                  # the score stays what it was
+    with pytest.raises(DataError, match=r"keeps 1 of 3 \(d1\) but at least 2 must remain"):
+        DemonstrationSelector(strict=True).fit(demos)
+
+
+def test_the_feature_selector_never_discards_every_feature(blocks):
+    with pytest.warns(DataWarning, match=r"feature selection: the filter keeps 0 of 13 \(none\)"):
+        fs = FeatureSelector(filter=ZScoreFilter(alpha=-5.0)).fit(blocks[:3])
+    assert len(fs.kept_) == 1 and fs.kept_ == fs.kept_back_
+    assert fs.kept_[0] == fs.feature_names_[int(np.argmin(fs.scores_))]
+
+
+def test_z_score_filter_knows_when_it_must_discard_whatever_the_data():
+    rng = np.random.default_rng(0)
+    for n in (2, 3, 4, 5, 8):
+        worst_best = min(ZScoreFilter().scores(rng.normal(size=n)).max() for _ in range(300))
+        assert worst_best >= 1 / np.sqrt(n - 1) - 1e-9       # the bound can_keep_all rests on
+    assert [ZScoreFilter(0.5).can_keep_all(n) for n in (1, 2, 3, 4, 5, 13)] == [True, False, False, False,
+                                                                               True, True]
+    assert MedianMADFilter().can_keep_all(3)
+
+
+def test_select_skips_what_cannot_work_on_the_set_and_strict_runs_it_as_given():
+    demos = _constant_demos([0.0, 5.0, 10.5, 5.5], features=("X", "Y", "Z"))
+    with pytest.warns(DataWarning, match=r"with 3 features \(X, Y, Z\) the ZScoreFilter \(threshold 0\.5\) "
+                                         r"would discard at least one whatever the data; skipped"):
+        result = select(demos, DemonstrationSelector(), FeatureSelector())
+    assert result.features is None and result.selected.feature_names == ("X", "Y", "Z")
+    assert len(result.skipped) == 1 and result.demonstrations is not None
+    strict = select(demos, DemonstrationSelector(strict=True), FeatureSelector(strict=True))
+    assert strict.features.discarded_ == ("Z",)                 # the thesis's filter, as given
+    two = demos[:2]
+    with pytest.warns(DataWarning, match=r"demonstration selection needs at least 3 demonstrations to tell "
+                                         r"an outlier; got 2 \(d0, d1\); skipped"):
+        assert select(two, DemonstrationSelector()).selected.sources == ("d0", "d1")
+    with pytest.raises(DataError, match="demonstration selection needs at least 3 demonstrations; got 2"):
+        select(two, DemonstrationSelector(strict=True))
