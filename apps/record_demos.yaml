@@ -4,11 +4,12 @@
 #   cgda run apps/record_demos.yaml
 #   cgda learn demos/clean/*/tracker/marker/features/data.log --name clean --library actions
 # The marker's actions happen where TEO's left arm reaches, so what is recorded TEO can redo.
-# For ROTATE (a blue bar turned about the camera's axis; features x y z in mm and angle in deg):
+# The recorder files each repetition under the action the demonstrator shows.
+# For ROTATE (a blue bar turned about the camera's axis; features X Y Z in mm and angle in deg):
 # demonstrator action rotate, tracker config modules/camera_tracker/configs/rotate.yaml, recorder
-# key tracker/bar/features and action rotate, tracker ready key tracker/bar/features.
-# For the block task: demonstrator action blocks, tracker config blocks.yaml, recorder key
-# tracker/blocks/features (13 features per sample).
+# key tracker/bar/features, tracker ready key tracker/bar/features.
+# The thesis's experiments have their own apps: apps/thesis_blocks.yaml (7.1, the block task) and
+# apps/thesis_recognition.yaml (7.2, MOVE ROTATE CLEAN PAINT).
 name: record_demos
 description: simulator + camera tracker + recorder + scripted demonstrator; leaves N demonstration files
 prefix: teoSim
@@ -35,10 +36,12 @@ modules:
   - id: recorder
     module: recorder
     needs: [tracker]
+    ready: {timeout: 30}          # a busy machine starts a Python module slowly
     parameters: {key: tracker/marker/features, dir: demos, action: clean}
     stop_timeout: 3
   - id: demonstrator
     module: demonstrator
     needs: [sim, tracker, recorder]
+    ready: {timeout: 30}
     parameters: {action: clean, count: 5, duration: 5.0}
     stop_timeout: 3

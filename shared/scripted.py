@@ -20,8 +20,11 @@ where TEO's left arm reaches and the head camera sees, so what TEO is shown it c
           between squares so only those squares are painted; bad: the reverse order, stopped halfway;
 - rotate: the bar turned in place at `at` about the head camera's optical axis, 70–95°
           counter-clockwise as the camera sees it; bad: turned a little the other way;
-- blocks: the green block brought next to the red one on `table`, from a side within the table's
-          free sides; bad: the red block is pushed away and the green one wanders (ch. 7.1).
+- blocks: the green block brought next to the red one on `table`, from each of the table's sides
+          in turn, as the thesis's person did (ch. 7.1); bad: the red block is pushed away and the
+          green one wanders.
+
+A demonstrator showing several actions puts away what the current one does not use (`AWAY`).
 """
 from __future__ import annotations
 
@@ -40,20 +43,25 @@ BAR = np.array([0.66, -0.2, 0.42])        # where the bar is turned: the right a
 VIEW_PITCH = 25.0                         # the demos scene's camera tilt (deg) at TEO's zero pose
 CAMERA = np.array([-0.044, 0.0, 0.720])   # the demos scene's head camera at TEO's zero pose (m)
 PATCH = WallSpec(origin=(0.66, 0.14, 0.36), rows=2, cols=2, square=0.12, paint_radius=0.05)  # 24 cm at HAND
+AWAY = np.array([0.3, 0.0, -0.5])         # put down below the head camera's view (m)
 
 
 @dataclass(frozen=True)
 class Table:
     """Where the block task happens: the red block's place, how far from it the green one starts
-    (m), how near it is put (centres, m), and the sides it may come from (deg about the vertical,
-    0 along +x)."""
+    (m), how near it is put (centres, m), and the sides it comes from (deg about the vertical, 0
+    along +x): `turns` sides evenly round, in turn, the first within `sides`."""
     red: tuple[float, float, float]
     reach: tuple[float, float]
     touch: float
     sides: tuple[float, float]
+    turns: int = 1
 
 
-TABLE = Table(red=(0.55, 0.12, 0.2), reach=(0.24, 0.26), touch=0.08, sides=(-120.0, -30.0))  # demos scene
+# The demos scene: the green block from the four diagonals in turn, so its x and y and the signed
+# differences change from one repetition to the next while |x1-x2|, |y1-y2| and the distance do
+# not (thesis 7.1), all within the head camera's view of the table.
+TABLE = Table(red=(0.64, 0.04, 0.2), reach=(0.2, 0.24), touch=0.09, sides=(30.0, 60.0), turns=4)
 
 
 @dataclass(frozen=True)
@@ -184,12 +192,12 @@ def rotate(rng: np.random.Generator, bad: bool = False, duration: float = 5.0, a
 
 
 def blocks(rng: np.random.Generator, bad: bool = False, duration: float = 5.0, table: Table = TABLE,
-           side: float | None = None) -> Demonstration:
-    """The green block from `side` (deg; default: a random one of the table's) to the red one."""
+           side: float | None = None, turn: int = 0) -> Demonstration:
+    """The green block from `side` (deg; default: the table's `turn`-th side) to the red one."""
     n = _samples(duration, rng)
     s = _progress(n, rng)[:, None]
     red = np.asarray(table.red) + rng.normal(0, 0.003, 3) * [1, 1, 0]
-    a = np.radians(rng.uniform(*table.sides) if side is None else side)
+    a = np.radians(rng.uniform(*table.sides) + 360.0 * turn / table.turns if side is None else side)
     towards = np.array([np.cos(a), np.sin(a), 0.0])
     start = red + rng.uniform(*table.reach) * towards
     if not bad:
@@ -219,8 +227,13 @@ def demonstration(action: str, rng: np.random.Generator, bad: bool = False, dura
 
 def demonstrations(action: str, count: int, rng: np.random.Generator, bad: int = 0, duration: float = 5.0,
                    **where: object) -> list[Demonstration]:
-    """`count` repetitions of `action`, the last `bad` of them done wrong."""
-    return [demonstration(action, rng, k >= count - bad, duration, **where) for k in range(count)]
+    """`count` repetitions of `action`, the last `bad` of them done wrong; the block task's each from
+    the next of its table's sides."""
+    demos = []
+    for k in range(count):
+        turn = {"turn": k} if action == "blocks" else {}
+        demos.append(demonstration(action, rng, k >= count - bad, duration, **where, **turn))
+    return demos
 
 
 def view_axis(pitch_deg: float = VIEW_PITCH) -> np.ndarray:

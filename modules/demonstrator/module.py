@@ -2,8 +2,11 @@
 would, and brackets each repetition with `start` / `stop` on the recorder.
 
 Per repetition: the objects are put at their start and held still for `--settle` s (so the
-camera sees them before recording), the recorder starts, the poses stream at 50 Hz, the recorder
-stops. After `--count` repetitions the module ends; its exit status says whether all went well.
+camera sees them before recording), the recorder starts a demonstration of the action (its folder
+is named after it), the poses stream at 50 Hz, the recorder stops. Several `--action`s are shown
+one after another, `--count` repetitions each, and what one action does not use is put away out
+of the camera's view (`shared.scripted.AWAY`), so one tracker sees each action's object alone
+(thesis 7.2). After the last repetition the module ends; its exit status says whether all went well.
 """
 from __future__ import annotations
 
@@ -17,7 +20,7 @@ from shared.bus import RpcError, validate_chunk
 from shared.contracts import keys
 from shared.contracts.sim import SimClient
 from shared.module import Module
-from shared.scripted import ACTIONS, RATE, Demonstration, demonstrations
+from shared.scripted import ACTIONS, AWAY, RATE, Demonstration, demonstrations
 
 
 class Demonstrator(Module):
@@ -27,9 +30,10 @@ class Demonstrator(Module):
 
     @classmethod
     def add_arguments(cls, parser: argparse.ArgumentParser) -> None:
-        parser.add_argument("--action", choices=ACTIONS, required=True)
-        parser.add_argument("--count", type=int, default=5, help="repetitions to record")
-        parser.add_argument("--bad", type=int, default=0, help="the last N repetitions are done wrong")
+        parser.add_argument("--action", choices=ACTIONS, nargs="+", required=True,
+                            help="the action(s) to demonstrate, one after another")
+        parser.add_argument("--count", type=int, default=5, help="repetitions to record of each action")
+        parser.add_argument("--bad", type=int, default=0, help="the last N repetitions of each action are done wrong")
         parser.add_argument("--duration", type=float, default=5.0, help="mean duration of a repetition (s)")
         parser.add_argument("--settle", type=float, default=0.5, help="still time before recording (s)")
         parser.add_argument("--seed", type=int, default=0)
@@ -41,7 +45,10 @@ class Demonstrator(Module):
             raise ValueError(f"--count {args.count} must be ≥ 1 and --bad {args.bad} within 0..count")
         self.sim = SimClient(self.node, args.sim or keys.sim_rpc(self.prefix))
         self.recorder = self.node.client(keys.module_rpc(validate_chunk(args.recorder, "recorder name")), timeout=5.0)
-        self.rng = np.random.default_rng(args.seed)
+        rng = np.random.default_rng(args.seed)
+        self.demos = [d for action in args.action
+                      for d in demonstrations(action, args.count, rng, bad=args.bad, duration=args.duration)]
+        self.objects = {obj for d in self.demos for obj in d.paths}
         self.recorded: list[dict[str, Any]] = []
         self.sim.scene()                    # both must answer before anything moves
         self.recorder.call("status")
@@ -49,19 +56,22 @@ class Demonstrator(Module):
 
     def _run(self) -> Iterator[None]:
         """One step per update: a generator keeps the script readable and the module responsive."""
-        a = self.args
-        for i, demo in enumerate(demonstrations(a.action, a.count, self.rng, bad=a.bad, duration=a.duration)):
+        for i, demo in enumerate(self.demos):
+            for obj in sorted(self.objects - demo.paths.keys()):
+                self.sim.set_pose(obj, AWAY)
             self._pose(demo, 0)
-            yield from self._wait(a.settle)
-            folder = self.recorder.call("start")
+            yield from self._wait(self.args.settle)
+            folder = self.recorder.call("start", demo.action)
             t0 = time.monotonic()
             for k in range(len(demo.t)):
                 self._pose(demo, k)
                 while time.monotonic() - t0 < demo.t[k] + 1 / RATE:
                     yield
             reply = self.recorder.call("stop")
-            self.recorded.append({"folder": folder, "bad": demo.bad, "samples": reply["samples"]})
-            self.log.info("repetition %d/%d%s: %s", i + 1, a.count, " (done wrong)" if demo.bad else "", reply)
+            self.recorded.append({"action": demo.action, "folder": folder, "bad": demo.bad,
+                                  "samples": reply["samples"]})
+            self.log.info("%s, repetition %d/%d%s: %s", demo.action, i + 1, len(self.demos),
+                          " (done wrong)" if demo.bad else "", reply)
 
     def _wait(self, seconds: float) -> Iterator[None]:
         end = time.monotonic() + seconds
@@ -77,7 +87,7 @@ class Demonstrator(Module):
         try:
             next(self._script)
         except StopIteration:
-            self.log.info("recorded %d demonstration(s) of %s", len(self.recorded), self.args.action)
+            self.log.info("recorded %d demonstration(s) of %s", len(self.recorded), ", ".join(self.args.action))
             self.stop()
         except RpcError as exc:
             self.log.error("demonstration aborted: %s", exc)

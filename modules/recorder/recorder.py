@@ -1,7 +1,9 @@
 """The recorder module (YARP's datadumper): any set of keys into one folder per demonstration.
 
-`<dir>/<action>/<NNN>/<key>/data.log` (+ `info.log`), NNN counting demonstrations from 001.
-Controlled over `recorder/rpc` — `start`, `stop`, `next` — so from the console or a script.
+`<dir>/<action>/<NNN>/<key>/data.log` (+ `info.log`), NNN counting each action's demonstrations
+from 001. Controlled over `recorder/rpc` — `start [action]`, `stop`, `next` — so from the console
+or a script; `start` records the action it is given (a demonstrator showing several), `--action`
+when none.
 Samples are written from Zenoh's callback as they arrive (nothing is queued to be lost); a
 sample that cannot be recorded is counted, logged once per burst and dropped.
 """
@@ -36,21 +38,24 @@ class Recorder(Module):
         parser.add_argument("--key", action="append", required=True,
                             help="key expression to record (repeatable; wildcards record each key matched)")
         parser.add_argument("--dir", type=Path, default=Path("demos"), help="root folder of the recordings")
-        parser.add_argument("--action", default="action", help="action name: the folder under --dir")
+        parser.add_argument("--action", default="action",
+                            help="action name: the folder under --dir (when 'start' names none)")
         parser.add_argument("--start", action="store_true", help="start the first demonstration at once")
 
     def configure(self, args: argparse.Namespace) -> None:
         self.keys = [validate_key(k) for k in args.key]
-        self.root = args.dir / validate_chunk(args.action, "action name")
+        self.action = validate_chunk(args.action, "action name")
         self.lock = threading.Lock()
         self.demo: Path | None = None
         self.writers: dict[str, StreamWriter] = {}
         self.rejected = 0
         self.done: list[str] = []
         self._warn = BurstLog(self.log)
-        self.vocabulary.add("start", self._start_demo, help="begin the next demonstration; replies its folder")
+        self.vocabulary.add("start", self._start_demo, args="[action]",
+                            help="begin the next demonstration (of action, default --action); replies its folder")
         self.vocabulary.add("stop", self._stop_demo, help="end the demonstration; replies samples per key")
-        self.vocabulary.add("next", self._next_demo, help="stop, then start the next demonstration")
+        self.vocabulary.add("next", self._next_demo, args="[action]",
+                            help="stop, then start the next demonstration (of action)")
         # raw samples: any schema the recorder can flatten
         self._subs = [self.node.raw_subscriber(key, self._on_sample) for key in self.keys]
         if args.start:
@@ -73,13 +78,14 @@ class Recorder(Module):
                 self._warn(f"not recorded: {exc} [{self.rejected} so far]")
 
     # -- RPC -----------------------------------------------------------------------------------
-    def _start_demo(self) -> str:
+    def _start_demo(self, action: str | None = None) -> str:
+        root = self.args.dir / (self.action if action is None else validate_chunk(action, "action name"))
         with self.lock:
             if self.demo is not None:
                 raise RpcError(f"already recording {self.demo}; 'stop' or 'next' first")
-            self.root.mkdir(parents=True, exist_ok=True)
-            used = [int(p.name) for p in self.root.iterdir() if p.is_dir() and _DEMO.match(p.name)]
-            self.demo = self.root / f"{max(used, default=0) + 1:03d}"
+            root.mkdir(parents=True, exist_ok=True)
+            used = [int(p.name) for p in root.iterdir() if p.is_dir() and _DEMO.match(p.name)]
+            self.demo = root / f"{max(used, default=0) + 1:03d}"
             self.demo.mkdir()
             self.log.info("recording %s", self.demo)
             return str(self.demo)
@@ -99,9 +105,11 @@ class Recorder(Module):
         self.log.info("stopped %s: %s", demo, counts or "no samples")
         return {"folder": str(demo), "samples": counts}
 
-    def _next_demo(self) -> str:
+    def _next_demo(self, action: str | None = None) -> str:
+        if action is not None:
+            validate_chunk(action, "action name")      # before the running demonstration stops
         self._stop_demo()
-        return self._start_demo()
+        return self._start_demo(action)
 
     def status(self) -> dict[str, Any]:
         with self.lock:

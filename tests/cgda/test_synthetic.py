@@ -10,7 +10,9 @@ import pytest
 
 from modules.cgda_planner import demonstrations as planner_demos
 from shared import scripted
-from shared.cgda.synthetic import OBJECTS, THESIS_TABLE
+from shared.cgda.data import Demonstration, DemonstrationSet
+from shared.cgda.dmf import DemonstrationSelector, FeatureSelector, select
+from shared.cgda.synthetic import BLOCK_FEATURES, OBJECTS, RATE_HZ, THESIS_TABLE, block_features
 from shared.scene import PaintWall, load_scene
 from shared.robot import load_robot
 from shared.sim.camera import DepthCamera
@@ -91,3 +93,28 @@ def test_the_synthetic_sets_see_with_the_demos_scenes_camera_and_objects() -> No
     for name, (colour, face) in OBJECTS.items():
         assert tuple(objects[name].colour) == colour
         assert faces[objects[name].shape](objects[name].size) == pytest.approx(face)
+
+
+def test_the_demonstrator_brings_the_green_block_from_the_four_diagonals_in_turn() -> None:
+    shown = _demonstrator("blocks", 8, 3, bad=0, duration=1.0)
+    start = np.array([d.paths["green"][0] - d.paths["red"][0] for d in shown])[:, :2]
+    sides = np.degrees(np.arctan2(start[:, 1], start[:, 0])) % 360
+    assert np.all(np.abs(sides % 90 - 45) < 15.01)                          # near a diagonal
+    np.testing.assert_array_equal(sides // 90, [0, 1, 2, 3, 0, 1, 2, 3])    # each quadrant in turn
+
+
+@pytest.mark.parametrize("duration", [5.0, 1.0])
+def test_the_demonstrators_block_task_gives_the_thesis_selection(duration: float) -> None:
+    """Thesis 7.1 from the motion alone, measured as the synthetic set measures (25 Hz, 3 mm noise)
+    with DMF's defaults: the 2 wrong demonstrations go, and of the features those that depend on
+    the side the green block comes from (x2, y2, x1-x2, y1-y2), not |x1-x2|, |y1-y2| or dist."""
+    rng = np.random.default_rng(11)
+    demos = []
+    for k, d in enumerate(_demonstrator("blocks", 10, 4, bad=2, duration=duration)):
+        d = d.resampled(RATE_HZ)
+        red, green = (1000 * d.paths[b] + rng.normal(0, 3.0, (len(d.t), 3)) for b in ("red", "green"))
+        demos.append(Demonstration(d.t, block_features(red, green), BLOCK_FEATURES, f"blocks/{k + 1}"))
+    result = select(DemonstrationSet(demos), DemonstrationSelector(), FeatureSelector())
+    assert result.demonstrations.discarded_.tolist() == [8, 9]
+    assert set(result.features.discarded_) == {"x2", "y2", "x1-x2", "y1-y2"}
+    assert result.features.scores_.max() > 1.0 > 0.0 > np.sort(result.features.scores_)[-5]   # not a near thing

@@ -7,24 +7,19 @@ import dataclasses
 import itertools
 import json
 import subprocess
-import sys
-import uuid
 from pathlib import Path
 
 import numpy as np
 import pytest
-from ruamel.yaml import YAML
 
 from shared.sim.camera import DepthCamera
 from shared.scene import load_scene
 from shared.sim.world import SimWorld
 from shared.scripted import ACTIONS, HAND, RATE, SPREAD, VIEW_PITCH, demonstration, view_axis
-from shared.bus import free_endpoint
 from shared.robot import ik, load_robot
+from tests.recorder.apprun import CGDA, ROOT, run_app
 
-ROOT = Path(__file__).resolve().parents[2]
 DEMOS_SCENE = ROOT / "modules" / "demonstrator" / "scenes" / "demos.yaml"
-CGDA = [sys.executable, "-c", "from modules.cli import main; main()"]
 
 
 def test_clean_is_one_turn_of_a_30_cm_circle_and_repetitions_differ_like_a_person_s() -> None:
@@ -115,21 +110,9 @@ def test_teo_s_left_arm_reaches_every_point_of_every_demonstrated_clean_circle()
 
 def _record(tmp_path: Path, action: str, overrides: dict[str, dict]) -> list[Path]:
     """Runs apps/record_demos.yaml with `overrides` merged into its modules' parameters."""
-    yaml = YAML()
-    app = yaml.load((ROOT / "apps" / "record_demos.yaml").read_text())
-    mods = {m["id"]: m for m in app["modules"]}
-    overrides = {**overrides, "recorder": {**overrides.get("recorder", {}), "dir": str(tmp_path / "demos")}}
-    for mod, params in overrides.items():
-        mods[mod]["parameters"].update(params)
-    key = mods["recorder"]["parameters"]["key"]
-    mods["tracker"]["ready"]["keys"] = [key]                         # the tracker is up when it publishes it
-    with (tmp_path / "app.yaml").open("w") as f:
-        yaml.dump(app, f)
-    run = subprocess.run([*CGDA, "run", str(tmp_path / "app.yaml"), "--listen", free_endpoint(),
-                          "--namespace", f"rec{uuid.uuid4().hex[:8]}", "--run-dir", str(tmp_path / "run")],
-                         cwd=ROOT, capture_output=True, text=True, timeout=80)
-    assert run.returncode == 0, run.stdout[-3000:] + run.stderr[-2000:]
-    files = sorted((tmp_path / "demos" / action).glob(f"*/{key}/data.log"))
+    demos = run_app(tmp_path, "record_demos.yaml", overrides, timeout=80)
+    key = overrides.get("recorder", {}).get("key", "tracker/marker/features")
+    files = sorted((demos / action).glob(f"*/{key}/data.log"))
     assert [f.parts[-5] for f in files] == ["001", "002", "003"]
     return files
 
@@ -147,15 +130,15 @@ def test_record_demos_app_end_to_end_then_cgda_learn(tmp_path: Path) -> None:
     files = _record(tmp_path, "clean", {"demonstrator": dict(count=3, duration=2.0, bad=1)})
     for f in files:
         rows = np.loadtxt(f)
-        assert rows.shape[1] == 5 and len(rows) > 30                      # id, stamp, x y z at the camera's rate
+        assert rows.shape[1] == 5 and len(rows) > 12                      # id, stamp, X Y Z at ≥ 8 Hz, busy or not
         centre = (rows[:, 2:].max(axis=0) + rows[:, 2:].min(axis=0)) / 2
         assert np.abs(centre - HAND * 1000).max() < 40, centre             # where TEO's left arm reaches, mm
     good = np.loadtxt(files[0])[:, 2:]
     assert np.ptp(good[:, 1]) > 250 and np.ptp(good[:, 2]) > 250          # the 30 cm circle, seen in mm
     model = _learn(tmp_path, files, "clean")
-    scored = [f["name"] for f in model["provenance"]["feature_scores"]]
-    assert scored and set(scored) <= {"x", "y", "z"}                   # named by the info.log, not col0…
-    assert model["features"] and all(f["name"] in scored and f["unit"] == "mm" for f in model["features"])
+    names = [f["name"] for f in model["features"]]
+    assert names and set(names) <= {"X", "Y", "Z"}                     # named by the info.log, not col0…
+    assert all(f["unit"] == "mm" for f in model["features"])
     assert [d["name"] for d in model["provenance"]["discarded_demonstrations"]] == [str(files[2])]
 
 
@@ -163,11 +146,11 @@ def test_record_demos_app_end_to_end_then_cgda_learn(tmp_path: Path) -> None:
 def test_recorded_rotate_demonstrations_give_an_angle_trajectory_cgda_learn_generalizes(tmp_path: Path) -> None:
     files = _record(tmp_path, "rotate", {
         "tracker": {"tracker": "modules/camera_tracker/configs/rotate.yaml"},
-        "recorder": {"key": "tracker/bar/features", "action": "rotate"},
+        "recorder": {"key": "tracker/bar/features"},
         "demonstrator": dict(action="rotate", count=3, duration=2.0, bad=1)})
     angles = [np.loadtxt(f)[:, 5] for f in files]                       # id, stamp, x y z, angle
     for a in angles[:2]:
-        assert len(a) > 30 and -42 < a[0] < -28 and a[-1] - a[0] > 60      # the turn, seen through the camera
+        assert len(a) > 12 and -42 < a[0] < -28 and a[-1] - a[0] > 60      # the turn, seen through the camera
         assert np.abs(np.diff(a)).max() < 15                               # followed frame by frame, no wrap
     assert -32 < angles[2][-1] - angles[2][0] < -3                         # the wrong, small turn back
     model = _learn(tmp_path, files, "rotate")

@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from modules.recorder.playback import Schedule, read_demonstration
+from shared.bus import RpcError
 from shared.contracts.board import JointState
 from shared.contracts.tracker import Features
 from shared.cgda.data import DataError, DataWarning
@@ -74,6 +75,12 @@ def test_record_replay_record_gives_identical_values(bus, tmp_path: Path) -> Non
         a, b = first / "clean" / "001" / stream / "data.log", second / "clean" / "001" / stream / "data.log"
         assert np.array_equal(_columns(a), _columns(b)), stream
         assert [line.split()[1:] for line in _lines(a)] == [line.split()[1:] for line in _lines(b)]
+    # a demonstrator showing several actions names each one's folder; a bad name fails before stopping
+    assert Path(rpc.call("start", "move")) == first / "move" / "001"
+    with pytest.raises(RpcError, match="action name"):
+        rpc.call("next", "no/such")
+    assert rpc.call("status")["recording"] == str(first / "move" / "001")
+    rpc.call("stop")
 
 
 def test_the_icra2018_logs_replay_with_their_timing(bus) -> None:

@@ -20,11 +20,11 @@ objects:
     shape: box
     size: [0.06, 0.06, 0.06]
     colour: [220, 0, 0]
-    position: [0.55, 0.12, 0.2]
+    position: [0.64, 0.04, 0.2]
   - name: green
     shape: box
     size: [0.06, 0.06, 0.06]
     colour: [0, 200, 0]
-    position: [0.55, -0.15, 0.2]
+    position: [0.81, 0.21, 0.2]
 camera:
   pitch_deg: 25
