@@ -1,7 +1,7 @@
 """`cgda plan …`: drive a running planner: execute with a progress bar, learn, actions, job, cancel.
 
     cgda plan execute PAINT --strategy iet --optimizer cmaes --seed 2     # waits, shows progress
-    cgda plan learn CLEAN recordings/clean/                                # DMF + generalization
+    cgda plan learn CLEAN demos/clean/                 # DMF + generalization of a recorded folder
     cgda plan job | cgda plan cancel | cgda plan actions
 
 Heavy imports stay inside the commands so that `cgda --help` stays fast. The exit code of
@@ -89,9 +89,11 @@ def follow(progress: Any, job: str) -> Any:
 
 @plan.command("learn")
 def learn(name: Annotated[str, typer.Argument(help="action name")],
-          files: Annotated[list[str], typer.Argument(help="demonstration files or folders (on the planner's host)")],
+          files: Annotated[list[str], typer.Argument(
+              help="demonstration files or folders, on the planner's host: a recorded folder "
+                   "(<dir>/<action>/<NNN>/<key>/data.log) gives its data.log files, one per demonstration")],
           connect: Connect = None, namespace: Namespace = None) -> None:
-    """DMF and generalization of demonstrations into the planner's library."""
+    """DMF and generalization of demonstrations into the planner's library, as `cgda learn` does them."""
     with _planner(connect, namespace, timeout=60.0) as planner:
         typer.echo(json.dumps(planner.learn(name, files), indent=1))
 

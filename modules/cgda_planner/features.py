@@ -9,13 +9,16 @@ An action's features are matched by name with what a rollout (or the live scene)
 | `painted_Y` `painted_Z` | mm | centroid of the painted squares (the wall's centre while none is) |
 
 % painted alone says how much is painted, not where; the centroid of the painted region (what a
-colour tracker reports for the painted colour) pins down which square was added at each point,
-so the demonstrated order of the squares is part of the goal. The camera tracker names the
-position `x y z`; those names are accepted too.
+colour tracker reports for the painted colour) pins down which square was added at each point.
+So the goal of a wall action follows its features (`WallGoal`): with `painted` only (the thesis's
+feature, 7.3.2) it is the *number* of squares the demonstrations paint, the thesis's criterion;
+with `painted` and the centroid (ours) it is those squares *in the demonstrated order*. The
+camera tracker names the position `x y z`; those names are accepted too.
 """
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -36,6 +39,31 @@ class FeatureError(ValueError):
     """An action asks for a feature the simulator cannot measure."""
 
 
+@dataclass(frozen=True)
+class WallGoal:
+    """What a wall action must paint: `count` squares, and in `order` when `ordered` (the features
+    carry the centroid). An ordered goal whose order is None (the generalized trajectory adds several
+    squares between two points) is met by no trajectory, and says so."""
+    count: int
+    ordered: bool
+    order: list[int] | None = None
+
+    def met(self, painted: Sequence[int]) -> bool:
+        """`painted`: the squares painted, in order, by a trajectory."""
+        if self.ordered:
+            return self.order is not None and list(painted) == self.order
+        return len(painted) == self.count
+
+    @property
+    def criterion(self) -> str:
+        if not self.ordered:
+            return f"{self.count} squares painted, as many as demonstrated (% painted alone says how many, not which)"
+        if self.order is None:
+            return (f"the {self.count} demonstrated squares in the demonstrated order, which the generalized "
+                    f"trajectory does not define (several squares added between two points)")
+        return f"the {self.count} demonstrated squares painted, in the demonstrated order"
+
+
 class FeatureMap:
     """Builds `[…, F]` feature arrays in the order of an action's `names`."""
 
@@ -50,6 +78,9 @@ class FeatureMap:
         self.wall = PaintWall(wall) if wall is not None else None
         if self.wall is None and set(self.keys) & set(WALL):
             raise FeatureError(f"features {sorted(set(self.keys) & set(WALL))} need a scene with a paint wall")
+        if set(self.keys) & set(WALL) and "painted" not in self.keys:
+            raise FeatureError(f"features {self.names}: the painted region's centroid needs `painted` (% of the "
+                               f"wall) beside it, or a wall action has no goal")
 
     @property
     def spatial(self) -> bool:
@@ -96,6 +127,17 @@ class FeatureMap:
                                   sums / np.arange(1, n + 1)[None, :, None]], axis=1)
         k = np.minimum(counts, lengths[:, None])
         return np.take_along_axis(running, k[..., None], axis=1)
+
+    def goal(self, generalized: np.ndarray) -> WallGoal | None:
+        """The wall action's goal from its generalized trajectory (None for an action without a wall):
+        the squares its final % paints (% × squares / 100), in its order when it carries the centroid."""
+        if self.wall is None or "painted" not in self.keys:
+            return None
+        count = int(np.rint(generalized[-1, self.keys.index("painted")] / 100.0 * self.squares))
+        if not set(WALL) <= set(self.keys):
+            return WallGoal(count, ordered=False)
+        order = self.order_of(generalized)
+        return WallGoal(count if order is None else len(order), ordered=True, order=order)
 
     def order_of(self, generalized: np.ndarray) -> list[int] | None:
         """The squares a generalized PAINT trajectory adds, in order, when it carries % and centroid.

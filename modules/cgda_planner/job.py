@@ -23,7 +23,7 @@ from shared.robot.model import Part
 
 from . import report
 from .features import FeatureMap
-from .performance import Performance, Performer
+from .performance import Performance, PerformanceError, Performer
 from .rollouts import SimRollouts
 
 EXIT_OK, EXIT_FAILED, EXIT_NOT_MET = 0, 1, 3
@@ -42,7 +42,7 @@ class ExecuteRequest(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
     action: str
     strategy: Literal["full", "individual", "iet"] = "iet"
-    optimizer: Literal["ga", "cmaes"] = "cmaes"
+    optimizer: Literal["ga", "ga-lab", "ga-batched", "cmaes"] = "cmaes"
     arm: str = "rightArm"
     joints: tuple[int, ...] = (0, 1, 3)
     seed: int = 0
@@ -171,24 +171,40 @@ class Job:
         # the winner as one whole trajectory, as the robot will move through it
         simulated = evaluate(result.joints[None])[0]
         simulated_order = evaluate.last_orders[0]
-        performance = None
+        performance, performance_error = None, None
         if r.perform:
             self._set(state="performing", text="streaming the winner through the controller manager")
             performer = Performer(self.node, r.arm, list(r.joints), self.part.lower, self.part.upper,
                                   np.array([j.max_velocity for j in self.part.joints]), features, self.prefix,
                                   segment=r.segment)
-            performance = performer.perform(start, result.joints, self.cancel)
+            try:
+                performance = performer.perform(start, result.joints, self.cancel)
+            except PerformanceError as exc:     # the evolution's results are still worth a report
+                if self.cancel.is_set():
+                    raise Cancelled() from None
+                performance_error = f"{type(exc).__name__}: {exc}"
         summary = summarize(r, self.model, target, features, result, simulated, simulated_order, performance,
-                            resumed_from, evolution_s, time.perf_counter() - t0, sorted(evaluate.workers))
+                            resumed_from, evolution_s, time.perf_counter() - t0, sorted(evaluate.workers),
+                            performance_error)
         self.folder.write_summary(summary)
-        plot(self.folder.path, self.model, target, result, simulated, performance)
+        plot(self.folder.path, self.model, target, result, simulated, performance, summary["time_per_point"])
+        if performance_error is not None:
+            self._set(state="failed", exit_code=EXIT_FAILED, text=f"{performance_error}; the evolution's report is "
+                                                                  f"in {self.folder.path.resolve()}")
+            return
         self._set(state="done", exit_code=EXIT_OK if summary["success"] else EXIT_NOT_MET,
-                  text=f"{'success' if summary['success'] else 'criterion not met'}: {summary['criterion']}; "
+                  text=f"{'success' if summary['success'] else 'criterion not met'}: {summary['criterion']} "
+                       f"({summary['evaluations']} evaluations, max error {summary['max_error']:.3g}); "
                        f"report in {self.folder.path.resolve()}")
 
 
 def _errors(a: np.ndarray, b: np.ndarray) -> list[float]:
     return np.linalg.norm(a - b, axis=1).tolist()
+
+
+def _by_feature(a: np.ndarray, b: np.ndarray, names: tuple[str, ...]) -> dict[str, float]:
+    """The largest |a − b| of each feature over the points: which feature an error lies in (7.3.1's Z)."""
+    return dict(zip(names, np.abs(a - b).max(axis=0).tolist()))
 
 
 def _nullable(values: np.ndarray) -> list:
@@ -218,15 +234,18 @@ def camera_summary(camera: np.ndarray, target: np.ndarray, performed: np.ndarray
 def summarize(r: ExecuteRequest, model: GeneralizedAction, target: np.ndarray, features: FeatureMap,
               result: ExecutionResult, simulated: np.ndarray, simulated_order: list[int],
               performance: Performance | None, resumed_from: int, evolution_s: float, wall_s: float,
-              workers: list[str]) -> dict[str, Any]:
-    """The JSON summary, with the success criterion of the action's kind.
+              workers: list[str], performance_error: str | None = None) -> dict[str, Any]:
+    """The JSON summary, with the success criterion of the action's features (`FeatureMap.goal`).
 
-    Spatial actions (X Y Z): every point within ε, for the simulated winner and the performance.
-    Wall actions: exactly the squares the generalized trajectory demonstrates (all 16 for the thesis's
-    PAINT), painted in its order.
+    Spatial actions (X Y Z): every point within the tolerance (default ε), for the simulated winner and
+    the performance (failed when performing failed: `performance_error`). Wall actions: as many squares as the generalized trajectory paints (% only, the
+    thesis's PAINT), or those squares in its order (% and centroid). `time_per_point`: Fig. 7.14's
+    seconds and evaluations per point with their linear fits, beside the lab's for PAINT by IET.
     """
+    tolerance = r.epsilon if r.tolerance is None else r.tolerance
     out: dict[str, Any] = {
         "action": r.action, "request": r.model_dump(), "strategy": r.strategy, "optimizer": r.optimizer,
+        "metric": r.metric, "epsilon": r.epsilon, "tolerance": tolerance,
         "seed": r.seed, "arm": r.arm, "joints": list(r.joints), "features": list(features.names),
         "points": len(target), "evaluations": result.evaluations, "generations": sum(s.generations for s in result.steps),
         "evolution_seconds": evolution_s, "wall_seconds": wall_s, "resumed_from_point": resumed_from,
@@ -235,41 +254,53 @@ def summarize(r: ExecuteRequest, model: GeneralizedAction, target: np.ndarray, f
         "simulated": simulated.tolist(), "simulated_error": _errors(simulated, target),
         "per_point": [{"point": s.start + k + 1, "error": float(s.errors[k]), "evaluations": s.evaluations,
                        "seconds": s.seconds} for s in result.steps for k in range(len(s.joints))],
+        "time_per_point": time_per_point(r, features, result),
     }
     out["max_error"] = max(out["simulated_error"])
+    out["simulated_max_error_by_feature"] = _by_feature(simulated, target, features.names)
     checks = {"simulated": (simulated, simulated_order)}
     if performance is not None:
         out["performed"] = performance.measured.tolist()
         out["performed_error"] = _errors(performance.measured, target)
         out["performed_max_error"] = max(out["performed_error"])
+        out["performed_max_error_by_feature"] = _by_feature(performance.measured, target, features.names)
         out["performed_joints"] = performance.joints.tolist()
         out["camera"] = None
         if performance.camera is not None:
             out.update(camera_summary(performance.camera, target, performance.measured, list(features.names)))
         checks["performed"] = (performance.measured, performance.order)
-    if features.wall is not None:
-        expected = features.order_of(target)
+    goal = features.goal(target)
+    if goal is not None:
         out["squares"] = features.squares
-        out["demonstrated_order"] = expected
+        out["demonstrated_squares"] = goal.count
+        out["demonstrated_order"] = goal.order
         out["squares_painted"] = {k: len(order) for k, (_, order) in checks.items()}
         out["order_painted"] = {k: order for k, (_, order) in checks.items()}
-        ok = {k: expected is not None and order == expected for k, (_, order) in checks.items()}
-        out["criterion"] = f"the {len(expected or [])} demonstrated squares painted, in the demonstrated order"
+        ok = {k: goal.met(order) for k, (_, order) in checks.items()}
+        out["criterion"] = goal.criterion
     else:
-        tolerance = r.epsilon if r.tolerance is None else r.tolerance
         ok = {k: bool(np.all(np.linalg.norm(f - target, axis=1) < tolerance)) for k, (f, _) in checks.items()}
         out["criterion"] = f"every point within {tolerance:g} {model.features[0].unit}".rstrip()
+    if performance_error is not None:
+        out["performance_error"] = performance_error
+        ok["performed"] = False
     out["success_by"] = ok
     out["success"] = all(ok.values())
     return out
 
 
+def time_per_point(r: ExecuteRequest, features: FeatureMap, result: ExecutionResult) -> dict[str, Any] | None:
+    """Fig. 7.14's figures of this run (`report.point_growth`), with the lab's curve for PAINT by IET."""
+    lab = report.LAB_PAINT_IET_CUMULATIVE_EVALUATIONS if "painted" in features.keys and r.strategy == "iet" else None
+    return report.point_growth(result.steps, lab)
+
+
 def plot(folder, model: GeneralizedAction, target: np.ndarray, result: ExecutionResult, simulated: np.ndarray,
-         performance: Performance | None) -> None:
+         performance: Performance | None, growth: dict[str, Any] | None) -> None:
     units = [f.unit for f in model.features]
     report.features_plot(folder / "features.png", model.feature_names, units, target, simulated,
                          None if performance is None else performance.measured,
                          None if performance is None else performance.camera)
     report.fitness_plot(folder / "fitness.png", result.steps)
-    report.time_plot(folder / "time_per_point.png", result.steps)
+    report.time_plot(folder / "time_per_point.png", result.steps, growth)
 

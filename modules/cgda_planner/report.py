@@ -3,10 +3,12 @@
     <runs>/<action>-<strategy>-<optimizer>-s<seed>-<time>/
         request.json      what was asked (resuming needs it)
         checkpoint.json   the steps decided so far, rewritten atomically after every point
-        summary.json      strategy, optimizer, seed, evaluations, wall time, errors, squares painted
+        summary.json      strategy, optimizer, metric, seed, evaluations, wall time, errors per point and
+                          feature, squares painted, criterion, success, time per point (Fig. 7.14)
         features.png      generalized vs simulated winner vs performed (Figs. 7.10–7.12)
         fitness.png       best fitness against evaluations (Fig. 7.9)
-        time_per_point.png  seconds per point (Fig. 7.14)
+        time_per_point.png  seconds and evaluations per point with their linear fits, beside the
+                          lab's own evaluations per point for PAINT by IET (Fig. 7.14)
 
 Figures are drawn off-screen on matplotlib's Agg canvas (no display, no pyplot state).
 """
@@ -21,8 +23,20 @@ from typing import Any
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
+from scipy.stats import linregress
 
 from shared.cgda.execution import Step
+
+LAB_PAINT_IET_CUMULATIVE_EVALUATIONS = (10, 22.4, 33.6, 44.7, 57.2, 71.2, 86.7, 102.3, 118.5, 138.5, 157, 184.8,
+                                        217.2, 265.8, 334.6, 419.7, 539.2)
+"""The lab's mean cumulative evaluations after each of points 0..16, PAINT by IET with ECF's steady-state
+GA (roboticslab-uc3m/xgnitive `experiments/CgdaIET/PAINT/ConstrainedSST/Spatial/data-SST.txt`, quoted in
+`../shared/reference/ALGORITHMS.md`): the curve our evaluations per point are drawn beside, its point k
+as our k + 1 (the first evolved point)."""
+
+LINEAR_R = 0.9
+"""Pearson r from which a growth is called "about linear" (Fig. 7.14's claim): below it a straight line
+explains less than 81 % of the variance."""
 
 
 class RunFolderError(ValueError):
@@ -98,6 +112,51 @@ class RunFolder:
         return path
 
 
+# -- time and evaluations per point (Fig. 7.14) -------------------------------------------------------
+def linear_fit(x: Sequence[float], y: Sequence[float]) -> dict[str, float | None]:
+    """Least-squares line y ≈ slope·x + intercept and Pearson's r (None when y does not vary)."""
+    if len(x) < 2 or len(set(x)) < 2:
+        raise ValueError(f"a linear fit needs at least 2 distinct x values, got {list(x)}")
+    fit = linregress(np.asarray(x, float), np.asarray(y, float))
+    r = float(fit.rvalue)
+    return {"slope": float(fit.slope), "intercept": float(fit.intercept), "r": r if np.isfinite(r) else None}
+
+
+def verdict(fit: Mapping[str, float | None], unit: str) -> str:
+    """One line saying whether the fitted quantity grows about linearly with the point."""
+    r = fit["r"]
+    if r is None:
+        return "does not grow linearly: r undefined (the same value at every point)"
+    grows = r >= LINEAR_R and fit["slope"] > 0
+    return (f"{'grows about linearly' if grows else 'does not grow linearly'}: r = {r:.2f}, "
+            f"slope {fit['slope']:.3g} {unit} per point")
+
+
+def point_growth(steps: Sequence[Step], lab: Sequence[float] | None = None) -> dict[str, Any] | None:
+    """Seconds and evaluations per point, cumulative evaluations, their linear fits and verdicts;
+    `lab` (cumulative evaluations per point) is fitted the same way, beside ours. None unless every
+    step decided one point (individual, IET) and there are at least 3: full evolution has no time
+    per point."""
+    if len(steps) < 3 or any(len(s.joints) != 1 for s in steps):
+        return None
+    points = [s.start + 1 for s in steps]
+    seconds = [s.seconds for s in steps]
+    evaluations = [s.evaluations for s in steps]
+    out: dict[str, Any] = {
+        "points": points, "seconds": seconds, "evaluations": evaluations,
+        "cumulative_evaluations": np.cumsum(evaluations).tolist(),
+        "seconds_fit": linear_fit(points, seconds), "evaluations_fit": linear_fit(points, evaluations)}
+    out["verdict"] = verdict(out["seconds_fit"], "s")               # Fig. 7.14's claim is about time
+    out["evaluations_verdict"] = verdict(out["evaluations_fit"], "evaluations")
+    if lab is not None:
+        per_point = np.diff(lab, prepend=0.0).tolist()
+        out["lab_cumulative_evaluations"] = list(lab)
+        out["lab_evaluations"] = per_point
+        out["lab_evaluations_fit"] = fit = linear_fit(range(1, len(lab) + 1), per_point)
+        out["lab_evaluations_verdict"] = verdict(fit, "evaluations")
+    return out
+
+
 # -- figures ----------------------------------------------------------------------------------------
 def _save(fig: Figure, path: Path) -> Path:
     FigureCanvasAgg(fig)
@@ -143,12 +202,41 @@ def fitness_plot(path: Path, steps: Sequence[Step]) -> Path:
     return _save(fig, path)
 
 
-def time_plot(path: Path, steps: Sequence[Step]) -> Path:
-    """Seconds spent evolving each point (Fig. 7.14)."""
-    fig = Figure(figsize=(6.5, 3.0), layout="constrained")
-    ax = fig.add_subplot()
-    ax.bar([s.start + 1 for s in steps], [s.seconds for s in steps], color="tab:blue")
+def time_plot(path: Path, steps: Sequence[Step], growth: Mapping[str, Any] | None) -> Path:
+    """Seconds spent evolving each point (Fig. 7.14); with `point_growth`'s figures, the seconds and
+    the evaluations per point with their fitted lines and verdicts, and the cumulative evaluations,
+    each beside the lab's when it has them."""
+    if growth is None:
+        fig = Figure(figsize=(6.5, 3.0), layout="constrained")
+        ax = fig.add_subplot()
+        ax.bar([s.start + 1 for s in steps], [s.seconds for s in steps], color="tab:blue")
+        ax.set_xlabel("point")
+        ax.set_ylabel("time [s]")
+        ax.set_title("time per evolution (no time per point: one evolution decides several)", fontsize=9)
+        return _save(fig, path)
+    fig = Figure(figsize=(6.5, 9.0), layout="constrained")
+    x = np.asarray(growth["points"], float)
+    lab = growth.get("lab_cumulative_evaluations")
+    lab_x = np.arange(1, len(lab) + 1) if lab is not None else None
+    lab_label = "lab (xgnitive SST, PAINT by IET)"
+    panels = (("seconds", "time [s]", f"time per point {growth['verdict']}"),
+              ("evaluations", "evaluations", f"evaluations per point {growth['evaluations_verdict']}"
+               + (f"\nthe lab's {growth['lab_evaluations_verdict']}" if lab is not None else "")))
+    for k, (key, label, said) in enumerate(panels):
+        ax = fig.add_subplot(3, 1, k + 1)
+        fit = growth[f"{key}_fit"]
+        ax.bar(x, growth[key], color="tab:blue", label="ours")
+        ax.plot(x, fit["slope"] * x + fit["intercept"], "--", color="tab:orange", label="least-squares line")
+        if key == "evaluations" and lab is not None:
+            ax.plot(lab_x, growth["lab_evaluations"], "-o", color="tab:green", markersize=3, label=lab_label)
+        ax.set_ylabel(label)
+        ax.set_title(said, fontsize=9)
+        ax.legend(fontsize=7)
+    ax = fig.add_subplot(3, 1, 3)
+    ax.plot(x, growth["cumulative_evaluations"], "-o", color="tab:blue", markersize=3, label="ours")
+    if lab is not None:
+        ax.plot(lab_x, lab, "-o", color="tab:green", markersize=3, label=lab_label)
+    ax.set_ylabel("cumulative evaluations")
     ax.set_xlabel("point")
-    ax.set_ylabel("time [s]")
-    ax.set_title("time per point")
+    ax.legend(fontsize=7)
     return _save(fig, path)
