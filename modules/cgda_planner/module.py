@@ -16,7 +16,7 @@ carries on from the last decided point.
 `--jobs` runs several executions in sequence, each `--set` plus its own OPTION=VALUE words (and
 `features=…`: the scripted demonstrations of that job's action record these features), each in its
 own run folder with one line of result in the log; with `--exit` the exit code is 0 when every job
-met its criterion. The flags that size a run (`--points`, `--max-evaluations`, `--no-perform`,
+met its criterion. The flags that size a run (`--points`, `--seed`, `--max-evaluations`, `--no-perform`,
 `--repetitions`) override `--set` and `--jobs`, so a reduced copy of an app changes them alone.
 """
 from __future__ import annotations
@@ -87,6 +87,7 @@ class Planner(Module):
             "execute ACTION once per item, in sequence, each --set plus the item's options "
             "(e.g. 'strategy=full' 'strategy=individual optimizer=cmaes'; features=painted relearns the action)"))
         g.add_argument("--points", type=int, help="points of the generalized trajectory (sizes every job)")
+        g.add_argument("--seed", type=int, help="the evolutions' seed (sets every job's)")
         g.add_argument("--max-evaluations", type=int, help="the optimizer's evaluation budget per evolution")
         g.add_argument("--no-perform", action="store_true", help="evolve only; do not stream the winner to the "
                                                                  "dynamic simulation")
@@ -174,6 +175,8 @@ class Planner(Module):
                     features = None                            # learned already, with these features
             if args.points is not None:
                 fields["points"] = args.points
+            if args.seed is not None:
+                fields["seed"] = args.seed
             if args.max_evaluations is not None and isinstance(options := fields.get("options", {}), dict):
                 fields["options"] = {**options, "max_evaluations": args.max_evaluations}
             if args.no_perform:

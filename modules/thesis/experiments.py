@@ -71,7 +71,7 @@ class Experiment:
 def _blocks_sizes(quick: bool, seed: int, folder: Path) -> Overrides:
     demo: dict[str, Any] = {"seed": seed}
     if quick:
-        demo["duration"] = 2.0
+        demo["duration"] = 1.0
     return {"recorder": {"dir": str(folder / "demos")}, "demonstrator": demo}
 
 
@@ -185,11 +185,99 @@ def _recognition(folder: Path, run: AppRun) -> list[Row]:
 
 def summaries(folder: Path) -> list[dict[str, Any]]:
     """Every planner report's `summary.json` under `folder`, in the order the jobs ran."""
-    return [json.loads(p.read_text()) for p in sorted(folder.rglob("summary.json"), key=_natural)]
+    found = sorted(folder.rglob("summary.json"), key=lambda p: p.stat().st_mtime)
+    return [json.loads(p.read_text()) for p in found]
+
+
+def _planner_sizes(quick: dict[str, Any], full: dict[str, Any]) -> Callable[[bool, int, Path], Overrides]:
+    """Sizes for a planner app: its outputs inside the experiment's folder, the seed, `quick` or `full`."""
+    def sizes(is_quick: bool, seed: int, folder: Path) -> Overrides:
+        return {"planner": {"library": str(folder / "library"), "runs": str(folder / "runs"),
+                            "seed": seed, **(quick if is_quick else full)}}
+    return sizes
+
+
+def _job(s: dict[str, Any]) -> str:
+    return f"{s['strategy']} evolution, {s['optimizer']}, {s.get('metric', s['request']['metric'])} fitness"
+
+
+def _within(s: dict[str, Any]) -> str:
+    tol = s.get("tolerance") or s["request"]["epsilon"]
+    errors = np.array(s["simulated_error"])
+    by = s.get("simulated_max_error_by_feature") or {}
+    axes = ", ".join(f"{k} {v:.0f}" for k, v in by.items())
+    text = (f"{int((errors < tol).sum())}/{len(errors)} points within {tol:g} mm, worst {errors.max():.1f} mm"
+            f"{f' ({axes})' if axes else ''}; {s['evaluations']} evaluations")
+    if "performed_max_error" in s:
+        text += f"; performed on the dynamic simulation: worst {s['performed_max_error']:.1f} mm"
+    return text
+
+
+def _clean(folder: Path, run: AppRun) -> list[Row]:
+    found = summaries(folder / "runs")
+    if not found:
+        raise RuntimeError(f"no planner report under {folder / 'runs'} (app exit {run.returncode})")
+    rows = []
+    for s in found:
+        by = s.get("simulated_max_error_by_feature") or {}
+        worst_axis = max(by, key=by.get) if by else None
+        thesis_ga = s["optimizer"].startswith("ga")
+        if s["strategy"] == "full":
+            claim = "full evolution leaves an error in Z (§7.3.1, Fig. 7.10)"
+            met = not s["success"] and worst_axis == "Z"
+        else:
+            claim = "individual evolution keeps every point within 20 mm (§7.3.1, Fig. 7.11)"
+            met = bool(s["success"])
+        verdict = (Verdict.REPRODUCED if met else Verdict.NOT_REPRODUCED) if thesis_ga else Verdict.SHOWN
+        rows.append(Row(f"7.3.1 CLEAN, {_job(s)}", claim if thesis_ga else f"beyond the thesis (its GA: {claim})",
+                        _within(s), verdict))
+    return rows
+
+
+def _paint(folder: Path, run: AppRun) -> list[Row]:
+    found = summaries(folder / "runs")
+    if not found:
+        raise RuntimeError(f"no planner report under {folder / 'runs'} (app exit {run.returncode})")
+    rows = []
+    for s in found:
+        thesis_feature = s["features"] == ["painted"]
+        painted = s["squares_painted"]
+        text = (f"{painted['simulated']}/{s['demonstrated_squares']} squares painted in simulation"
+                + (f", {painted['performed']} performed" if "performed" in painted else "")
+                + f", order {s['order_painted']['simulated']}; {s['evaluations']} evaluations")
+        if thesis_feature:
+            rows.append(Row(f"7.3.2 PAINT by IET, % painted, {s['optimizer']}",
+                            "the squares painted, judged by their number (§7.3.2, Figs. 7.15-7.16)",
+                            text, Verdict.REPRODUCED if s["success"] else Verdict.NOT_REPRODUCED))
+        else:
+            rows.append(Row(f"7.3.2 PAINT by IET, % painted and centroid (ours), {s['optimizer']}",
+                            "beyond the thesis: the squares in the demonstrated order", text, Verdict.SHOWN))
+        growth = s.get("time_per_point")
+        if thesis_feature and growth:
+            rows.append(Row("7.3.2 time per IET point (Fig. 7.14)",
+                            "grows about linearly with the point (Fig. 7.14)",
+                            f"{growth['verdict']}; evaluations per point: {growth['evaluations_verdict']}",
+                            Verdict.REPRODUCED if growth["verdict"].startswith("grows") else Verdict.NOT_REPRODUCED,
+                            tuple(str(p.relative_to(folder.parent)) for p in folder.rglob("time_per_point.png"))[:1]))
+            if "lab_cumulative_evaluations" in growth:
+                lab = growth["lab_cumulative_evaluations"]
+                ours = growth["cumulative_evaluations"]
+                n = min(len(lab), len(ours))
+                rows.append(Row("7.3.2 evaluations to paint, beside the lab's steady-state GA",
+                                f"the lab's run: {lab[n - 1]:g} evaluations to point {n} ({lab[-1]:g} to its "
+                                f"last, 94.4 % painted; xgnitive data-SST)",
+                                f"{ours[n - 1]:g} evaluations to point {n}", Verdict.SHOWN))
+    return rows
 
 
 EXPERIMENTS: tuple[Experiment, ...] = (
     Experiment("7.1", "DMF on the block task", Path("apps/thesis_blocks.yaml"), 240.0, _blocks_sizes, _blocks),
-    Experiment("7.2", "recognition", Path("apps/thesis_recognition.yaml"), 420.0,
+    Experiment("7.2", "recognition", Path("apps/thesis_recognition.yaml"), 600.0,
                _recognition_sizes, _recognition),
+    Experiment("7.3.1", "CLEAN by full and individual evolution", Path("apps/thesis_clean.yaml"), 600.0,
+               _planner_sizes(quick={"points": 4, "repetitions": 3, "max-evaluations": 300, "no-perform": True},
+                              full={"max-evaluations": 3000}), _clean),
+    Experiment("7.3.2", "PAINT by IET", Path("apps/thesis_paint.yaml"), 600.0,
+               _planner_sizes(quick={"order": [0, 1, 2, 3], "repetitions": 3, "max-evaluations": 300,
+                                     "no-perform": True}, full={}), _paint),
 )
