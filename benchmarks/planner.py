@@ -13,9 +13,14 @@ planner's scripted ones, learned with DMF and generalization as the apps do.
   the demonstrated order by the whole winner. (Individual evolution cannot succeed on PAINT: each
   point alone starts from the same pose, so % painted cannot accumulate; it is not measured.)
 
-Optimizers: the thesis GA (population 30, tournament 3, p_mut 0.7, stop after 10 generations
-without improvement) and CMA-ES (pycma, IPOP restarts), the same ε and evaluation budget per
-evolution. ERT = all evaluations spent / successful runs (COCO's expected running time).
+Optimizers, by preset name (`shared.cgda.optimizers`): `ga-batched` (the thesis GA, population
+30, tournament 3, p_mut 0.7, stop after 10 generations without improvement, with 10 disjoint
+tournaments per rollout request) and `cmaes` (pycma, IPOP restarts), the same ε and evaluation
+budget per evolution. The sequential `ga` and `ga-lab` send one candidate per request, which
+would make this benchmark take hours; `benchmarks/optimizers.py` measures them (10 seeds,
+kinematic rollouts). ERT = all evaluations
+spent / successful runs (COCO's expected running time); a ratio is "met" only when both sides
+succeeded, a GA below CMA-ES is printed as "GA wins".
 
 Throughput: batches of PAINT trajectories through `SimRollouts` (features included), 1 and 2
 workers alternating 7 times, 0.5 s each, medians. A request costs about 1 ms whatever its size,
@@ -56,15 +61,13 @@ from shared.cgda.dmf import DemonstrationSelector                     # noqa: E4
 from shared.cgda.execution import Execution                           # noqa: E402
 from shared.cgda.generalization import GeneralizedAction, learn       # noqa: E402
 from shared.robot import load_robot                                   # noqa: E402
+from benchmarks.optimizers import verdict                             # noqa: E402
 
 PAINT_SCENE = "apps/scenes/paint_wall.yaml"
 PAINT_ORDER = [0, 1, 2, 3, 7, 6, 5, 4, 8, 9, 10, 11, 15, 14, 13, 12]
 CLEAN_CENTRE = [633.0, 533.0, 456.0]
 JOINTS = [0, 1, 3]
-OPTIMIZERS: dict[str, tuple[str, dict[str, Any]]] = {
-    "GA (thesis)": ("ga", {"pop_size": 30}),
-    "CMA-ES": ("cmaes", {"restarts": 6}),
-}
+OPTIMIZERS: dict[str, dict[str, Any]] = {"ga-batched": {}, "cmaes": {"restarts": 6}}   # preset: options
 
 
 @dataclass(frozen=True)
@@ -137,13 +140,12 @@ def success(task: Task, evaluate: SimRollouts, joints: np.ndarray, target: np.nd
 
 
 def measure(task: Task, node: Node, label: str, seeds: int) -> dict[str, Any]:
-    name, options = OPTIMIZERS[label]
     arm = load_robot("teo").part(task.arm)
     bounds = np.column_stack([arm.lower[JOINTS], arm.upper[JOINTS]])
     evaluate = SimRollouts(node, task.arm, JOINTS, np.zeros(arm.dof), task.features)
     target = task.model.points[: task.points]
-    ex = Execution(evaluate, bounds, strategy=task.strategy, optimizer=name, epsilon=task.epsilon,
-                   optimizer_options={"max_evaluations": task.budget, **options})
+    ex = Execution(evaluate, bounds, strategy=task.strategy, optimizer=label, epsilon=task.epsilon,
+                   optimizer_options={"max_evaluations": task.budget, **OPTIMIZERS[label]})
     evals, seconds, ok = [], [], 0
     for seed in range(seeds):
         t0 = time.perf_counter()
@@ -222,12 +224,6 @@ def balance(node: Node, workers: Workers, batch: int, scene: str, repeats: int =
     return rates[0], rates[1]
 
 
-def ratio_text(ga: float, cma: float) -> str:
-    if np.isinf(ga) and np.isinf(cma):
-        return "n/a"
-    return "GA none ok" if np.isinf(ga) else f"{ga / cma:.1f}x"
-
-
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--seeds", type=int, default=5)
@@ -249,7 +245,7 @@ def main() -> None:
             tasks = []
         print(f"{args.seeds} seeds per row; joints {JOINTS}; one rollout_worker; budget per evolution as listed\n")
         head = (f"{'task':<22} {'strategy':<10} {'optimizer':<12} {'ok':>5} {'evals median [min-max]':>24} "
-                f"{'ERT':>8} {'s/success':>9}  {'ERT GA/CMA':>10} {'time GA/CMA':>11}")
+                f"{'ERT':>8} {'s/success':>9}")
         print(head)
         print("-" * len(head))
         ratios = []
@@ -260,15 +256,11 @@ def main() -> None:
                 workers.start("w0", task.scene)
                 scene = task.scene
             rows = {label: measure(task, workers.node, label, args.seeds) for label in OPTIMIZERS}
-            ga, cma = rows["GA (thesis)"], rows["CMA-ES"]
-            ratio = (ratio_text(ga["ert"], cma["ert"]), ratio_text(ga["wall"], cma["wall"]))
-            ratios.append((task, ratio, ga["ert"] / cma["ert"]))
+            ratios.extend((task, label, rows[label], rows["cmaes"]) for label in rows if label != "cmaes")
             for label, r in rows.items():
                 ev = np.array(r["evals"])
-                last = label == "CMA-ES"
                 print(f"{task.name:<22} {task.strategy:<10} {label:<12} {r['ok']:>2}/{args.seeds:<2} "
-                      f"{f'{int(np.median(ev))} [{ev.min()}-{ev.max()}]':>24} {r['ert']:>8.0f} {r['wall']:>9.2f}  "
-                      + (f"{ratio[0]:>10} {ratio[1]:>11}" if last else ""))
+                      f"{f'{int(np.median(ev))} [{ev.min()}-{ev.max()}]':>24} {r['ert']:>8.0f} {r['wall']:>9.2f}")
         print()
         for batch in args.batch:
             one, two = throughput(workers.node, workers, batch, PAINT_SCENE)
@@ -281,9 +273,9 @@ def main() -> None:
                 print(f"2 workers, one sharing its core with a busy process, batches of {batch}: balanced "
                       f"{np.median(balanced):.0f}/s, even split {np.median(even):.0f}/s (medians); "
                       f"balanced / even per pair: {pairs_text(balanced, even)}")
-        for task, (ert, wall), value in ratios:
-            print(f"{task.name} / {task.strategy}: ERT(GA) / ERT(CMA-ES) = {ert} (wall time {wall}); "
-                  f"target >= 5x: {'met' if value >= 5 else 'NOT met'}")
+        for task, label, ga, cma in ratios:
+            print(f"{task.name} / {task.strategy}: ERT({label}) / ERT(cmaes) = {verdict(ga['ert'], cma['ert'])}; "
+                  f"wall time per success: {verdict(ga['wall'], cma['wall'])}")
     finally:
         workers.close()
 

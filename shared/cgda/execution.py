@@ -13,7 +13,8 @@ trajectory it produces) matches the generalized feature trajectory. Three strate
 
 The distance for `full` and `iet` is Euclidean (J = ‖X − Y‖, eq. 5.6) or the thesis's DTW
 (`shared.cgda.dtw`, as in recognition); for `individual` it is the Euclidean distance between
-the two points. A point's evolution stops as soon as its fitness is below ε. Candidates are evaluated in batches by an injected
+the two points (DTW of one-point sequences would be half their L1 distance, whose ε is no
+radius). A point's evolution stops as soon as its fitness is below ε. Candidates are evaluated in batches by an injected
 `evaluate(joint_trajectories[B, P, dof]) -> feature_trajectories[B, P, F]` (the simulator's
 rollout service, or any kinematic model), so one optimizer batch is one batch of rollouts.
 
@@ -183,7 +184,8 @@ class Execution:
             self._metric = self.metric
         if self.epsilon is not None and not (np.isfinite(self.epsilon) and self.epsilon >= 0):
             raise ValueError(f"epsilon must be a finite number >= 0, got {self.epsilon}")
-        make_optimizer(self.optimizer, self.bounds, 0, **self.optimizer_options)   # fail early on bad options
+        make_optimizer(self.optimizer, self.bounds, 0,                               # fail early on bad options
+                       **{"target": self.epsilon, **self.optimizer_options})
 
     @property
     def dof(self) -> int:

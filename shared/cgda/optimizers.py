@@ -7,14 +7,37 @@ an evaluation budget and a target fitness (the ε stop of the execution strategi
 
 - `SteadyStateGA`: the thesis's steady-state GA (ECF `SteadyStateTournament`, floating-point
   genotype): tournaments of 3, the worst of each is replaced by the offspring of the other two,
-  the child is mutated with probability 0.7.
+  the child is mutated with probability `mutation_prob`.
 - `CMAES`: pycma's `CMAEvolutionStrategy` on the bounds rescaled to the unit cube, so `sigma0`
   is a fraction of every gene's range.
+
+`make_optimizer(name, bounds, seed, **options)` builds one of the registered presets (`PRESETS`);
+`options` override any of the preset's settings:
+
+- `ga` (the `thesis` preset, thesis 7.3): population 30, tournament of 3, mutation 0.7, stop
+  after 10 generations (10 × 30 evaluations, ECF's generation) without improvement, one
+  tournament per `ask()` (`batch=1`, ECF's sequential loop: each child joins the population
+  before the next tournament is drawn). A planner evaluates each ask() as one batch of
+  rollouts, so this preset sends batches of one candidate: correct but slow over a rollout pool.
+- `ga-lab` (the lab's ECF files for IET, xgnitive evMono5): population 50, mutation 0.6, genes in
+  [−15, 90]° intersected with the given bounds, no patience: it stops at the target the caller
+  gives (the ε of the execution) or at `max_evaluations`, and needs one of them. Sequential.
+  The lab's range fits its right arm; TEO's left arm needs negative angles for CLEAN, so pass
+  `gene_bounds=None` to search the joint limits.
+- `ga-batched`: the thesis GA drawing pop/3 *disjoint* tournaments per `ask()` (the setting
+  shipped before these presets), so a batch of 10 children can be rolled out in parallel.
+- `cmaes`: `CMAES` with its defaults.
+
+What the stop rule does (`benchmarks/ga_ablation.py`, CLEAN by individual evolution, kinematic
+TEO left arm, 10 seeds): the thesis GA misses by a few mm (`ga` 2/10 runs with every point
+within 20 mm, `ga-batched` 3/10) because 10 generations without improvement end an evolution
+that reset mutation and crossover refine slowly; whatever lets it go on (target-fitness stop
+8/10, population 50 hence 500-evaluation patience 9/10, `ga-lab` on the joint limits 10/10) or
+refine locally (Gaussian mutation 8/10) succeeds. The batched and sequential loops do alike.
 """
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, Literal
 
@@ -39,6 +62,19 @@ def as_bounds(bounds: Any) -> np.ndarray:
         i = int(bad[0])
         raise ValueError(f"bounds of gene {i} must be finite with lower < upper, got {b[i].tolist()}")
     return b
+
+
+def within(bounds: np.ndarray, gene_bounds: Any) -> np.ndarray:
+    """`bounds` narrowed to the (lower, upper) `gene_bounds` shared by every gene."""
+    g = np.asarray(gene_bounds, dtype=float)
+    if g.shape != (2,) or not np.all(np.isfinite(g)) or g[0] >= g[1]:
+        raise ValueError(f"gene_bounds must be finite (lower, upper) with lower < upper, got {gene_bounds!r}")
+    narrowed = np.column_stack([np.maximum(bounds[:, 0], g[0]), np.minimum(bounds[:, 1], g[1])])
+    empty = np.flatnonzero(narrowed[:, 0] >= narrowed[:, 1])
+    if empty.size:
+        i = int(empty[0])
+        raise ValueError(f"gene {i}: bounds {bounds[i].tolist()} do not overlap gene_bounds {g.tolist()}")
+    return narrowed
 
 
 class Optimizer(ABC):
@@ -144,8 +180,10 @@ class SteadyStateGA(Optimizer):
     The first `ask()` returns the random initial population. Each later `ask()` draws `batch`
     tournaments of 3 *disjoint* individuals; for each, the two best are crossed and the child,
     mutated with probability `mutation_prob`, replaces the worst (unconditionally, as in ECF).
-    Disjoint tournaments make the batch independent, so it can be evaluated in parallel; with
-    `batch=1` this is exactly ECF's sequential loop. A generation is `pop_size` evaluations.
+    `batch=1` (the default) is exactly ECF's sequential loop; `batch=None` draws pop/3 disjoint
+    tournaments, independent so they can be evaluated in parallel. A generation is `pop_size`
+    evaluations. `gene_bounds` (lower, upper), when given, narrows every gene's bounds to it
+    (the lab's genes in [−15, 90]°).
 
     Crossover (ECF picks one of the enabled operators at random per mating): `arithmetic`
     (child = a·p1 + (1−a)·p2, a ~ U(0, 1)), `blx` (BLX-α, α = `blx_alpha`) or `mixed` (either).
@@ -154,10 +192,13 @@ class SteadyStateGA(Optimizer):
     """
 
     def __init__(self, bounds: Any, seed: int | None = None, *, pop_size: int = 30,
-                 batch: int | None = None, mutation_prob: float = 0.7, crossover: Crossover = "mixed",
+                 batch: int | None = 1, mutation_prob: float = 0.7, crossover: Crossover = "mixed",
                  mutation: Mutation = "reset", blx_alpha: float = 0.5, gaussian_sigma: float = 0.05,
-                 patience: int = 10, max_evaluations: int | None = None,
-                 target: float | None = None) -> None:
+                 gene_bounds: tuple[float, float] | None = None, patience: int | None = 10,
+                 max_evaluations: int | None = None, target: float | None = None) -> None:
+        bounds = as_bounds(bounds) if gene_bounds is None else within(as_bounds(bounds), gene_bounds)
+        if patience is None and max_evaluations is None and target is None:
+            raise ValueError("the GA needs a stop rule: patience, max_evaluations or target")
         if pop_size < 3:
             raise ValueError(f"pop_size must be >= 3 for tournaments of 3, got {pop_size}")
         batch = pop_size // 3 if batch is None else batch
@@ -290,16 +331,29 @@ class CMAES(Optimizer):
         return False
 
 
-OPTIMIZERS: dict[str, Callable[..., Optimizer]] = {"ga": SteadyStateGA, "cmaes": CMAES}
+@dataclass(frozen=True)
+class Preset:
+    """A named optimizer setting: the class and the options it is built with."""
+    cls: type[Optimizer]
+    options: dict[str, Any]
+
+
+PRESETS: dict[str, Preset] = {
+    "ga": Preset(SteadyStateGA, {"pop_size": 30, "batch": 1, "mutation_prob": 0.7, "patience": 10}),
+    "ga-lab": Preset(SteadyStateGA, {"pop_size": 50, "batch": 1, "mutation_prob": 0.6,
+                                     "gene_bounds": (-15.0, 90.0), "patience": None}),
+    "ga-batched": Preset(SteadyStateGA, {"pop_size": 30, "batch": None, "mutation_prob": 0.7, "patience": 10}),
+    "cmaes": Preset(CMAES, {}),
+}
 
 
 def make_optimizer(name: str, bounds: Any, seed: int | None = None, **options: Any) -> Optimizer:
-    """Builds the optimizer registered as `name` ("ga" or "cmaes") with its keyword options."""
+    """Builds the preset registered as `name` (see the module docstring); `options` override its settings."""
     try:
-        cls = OPTIMIZERS[name]
+        preset = PRESETS[name]
     except KeyError:
-        raise ValueError(f"unknown optimizer {name!r}; choose one of {sorted(OPTIMIZERS)}") from None
+        raise ValueError(f"unknown optimizer {name!r}; choose one of {sorted(PRESETS)}") from None
     try:
-        return cls(bounds, seed, **options)
+        return preset.cls(bounds, seed, **{**preset.options, **options})
     except TypeError as e:
         raise ValueError(f"bad options for optimizer {name!r}: {e}") from None

@@ -40,7 +40,8 @@ def LIMITS(arm):
     return arm.limits
 
 
-@pytest.mark.parametrize("name, options", [("ga", {"pop_size": 30, "patience": 100}), ("cmaes", {})])
+@pytest.mark.parametrize("name, options", [("ga", {"patience": 100}), ("ga-batched", {"patience": 100}),
+                                           ("cmaes", {})])
 def test_reaches_the_optimum_of_a_shifted_sphere(name, options):
     opt = make_optimizer(name, [[-5.0, 5.0]] * 5, seed=1, target=1e-3, max_evaluations=60_000, **options)
     minimise(opt, shifted_sphere)
@@ -49,7 +50,7 @@ def test_reaches_the_optimum_of_a_shifted_sphere(name, options):
     assert opt.evaluations < 60_000
 
 
-@pytest.mark.parametrize("name, options", [("ga", {"pop_size": 30}), ("cmaes", {})])
+@pytest.mark.parametrize("name, options", [("ga", {}), ("ga-batched", {}), ("cmaes", {})])
 def test_solves_planar_three_link_ik_to_a_millimetre(name, options, arm, ik, LIMITS):
     opt = make_optimizer(name, LIMITS, seed=3, target=1.0, max_evaluations=20_000, **options)
     minimise(opt, ik)
@@ -57,7 +58,7 @@ def test_solves_planar_three_link_ik_to_a_millimetre(name, options, arm, ik, LIM
     assert np.linalg.norm(arm.fk(opt.best.x) - IK_TARGET) < 1.0
 
 
-@pytest.mark.parametrize("name", ["ga", "cmaes"])
+@pytest.mark.parametrize("name", ["ga", "ga-batched", "cmaes"])
 def test_every_candidate_stays_within_the_bounds(name):
     # The optimum of sum(x) is the lower corner, so the search presses against the bounds.
     bounds = np.array([[-15.0, 90.0], [-15.0, 100.0], [5.0, 10.0]])
@@ -67,7 +68,7 @@ def test_every_candidate_stays_within_the_bounds(name):
     np.testing.assert_allclose(opt.best.x, bounds[:, 0], atol=2.0)
 
 
-@pytest.mark.parametrize("name", ["ga", "cmaes"])
+@pytest.mark.parametrize("name", ["ga", "ga-lab", "ga-batched", "cmaes"])
 def test_same_seed_same_run_even_when_interleaved(name, ik, LIMITS):
     a, b, c = (make_optimizer(name, LIMITS, seed=s, max_evaluations=300) for s in (7, 7, 8))
     while not a.stop():
@@ -96,6 +97,19 @@ def test_ga_steady_state_replaces_only_tournament_losers(ik, LIMITS):
         assert ga.fitness.min() <= best_before
 
 
+def test_ga_sequential_loop_asks_one_child_at_a_time(ik, LIMITS):
+    # ECF's loop (batch=1, the default): each child is evaluated and placed before the next tournament
+    ga = SteadyStateGA(LIMITS, seed=2, pop_size=12)
+    X = ga.ask()
+    ga.tell(X, ik(X))
+    for _ in range(24):
+        child = ga.ask()
+        assert child.shape == (1, 3)
+        ga.tell(child, ik(child))
+        assert any(np.array_equal(child[0], x) for x in ga.population)   # it already competes
+    assert ga.evaluations == 36 and ga.generations == 3
+
+
 def test_ga_generation_is_pop_size_evaluations_and_patience_stops_it(LIMITS):
     ga = SteadyStateGA(LIMITS, seed=0, pop_size=30, patience=10)
     minimise(ga, lambda X: np.ones(len(X)))       # flat: only the first generation improves (on inf)
@@ -111,11 +125,16 @@ def test_target_stops_at_the_first_batch_below_it(ik, LIMITS):
     assert best[-1] < 20.0 and all(f >= 20.0 for f in best[:-1])
 
 
-@pytest.mark.parametrize("name, options", [("ga", {"patience": 100}), ("cmaes", {})])
+@pytest.mark.parametrize("name, options", [("ga", {"patience": 100}), ("ga-batched", {"patience": 100}),
+                                           ("cmaes", {})])
 def test_failed_evaluations_count_as_worst_and_do_not_stop_the_search(name, options, ik, LIMITS):
+    evaluated = [0]
+
     def flaky(X):
         f = ik(X)
-        f[::2] = np.nan                  # e.g. a rollout that blew up
+        index = evaluated[0] + np.arange(len(f))
+        evaluated[0] += len(f)
+        f[index % 2 == 0] = np.nan       # every other evaluation is e.g. a rollout that blew up
         return f
     opt = make_optimizer(name, LIMITS, seed=5, target=5.0, max_evaluations=5000, **options)
     minimise(opt, flaky)
