@@ -55,6 +55,7 @@ modules:
       execute: CLEAN
       set: [arm=leftArm, "joints=[0,1,3]", seed=0, metric=dtw, epsilon=20, segment=0.5]
       jobs: ["strategy=full optimizer=ga", "strategy=individual optimizer=ga",
+             "strategy=individual optimizer=ga-lab options='{\"gene_bounds\":null}'",
              "strategy=full optimizer=cmaes", "strategy=individual optimizer=cmaes"]
       exit: true
     ready: {timeout: 30}

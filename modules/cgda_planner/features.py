@@ -13,7 +13,7 @@ colour tracker reports for the painted colour) pins down which square was added 
 So the goal of a wall action follows its features (`WallGoal`): with `painted` only (the thesis's
 feature, 7.3.2) it is the *number* of squares the demonstrations paint, the thesis's criterion;
 with `painted` and the centroid (ours) it is those squares *in the demonstrated order*. The
-camera tracker names the position `x y z`; those names are accepted too.
+camera tracker publishes `X Y Z` too; older recordings' lower-case `x y z` are accepted.
 """
 from __future__ import annotations
 
@@ -31,7 +31,7 @@ KNOWN = SPATIAL + WALL
 
 
 def canonical(name: str) -> str:
-    """The planner's name for a feature: the tracker's lower-case `x y z` are `X Y Z`."""
+    """The planner's name for a feature: older recordings' lower-case `x y z` are `X Y Z`."""
     return name.upper() if name in ("x", "y", "z") else name
 
 

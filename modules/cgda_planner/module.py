@@ -7,7 +7,7 @@
         --jobs "strategy=full" "strategy=individual" --exit                              # several, in sequence
 
 Keys: `cgda/planner/rpc` (and `<name>/rpc`): `learn NAME FILE…`, `recognize FILE`, `actions`,
-`execute ACTION [--strategy full|individual|iet] [--optimizer ga|cmaes] [--arm A] [--joints (…)]
+`execute ACTION [--strategy full|individual|iet] [--optimizer ga|ga-lab|ga-batched|cmaes] [--arm A] [--joints (…)]
 [--seed N] …`, `job`, `cancel`; `cgda/planner/progress` (PlannerProgress, after every optimizer
 batch). One job runs at a time, on a worker thread; the checkpoint in its run folder is rewritten
 after every point, so a planner restarted with `--resume` (or asked the same `execute` again)

@@ -10,7 +10,7 @@ limits before a single command goes out.
 
 After each point the arm is given time to settle and the features are read: from the
 simulator's scene (the object's position, painted squares) and, when a camera tracker publishes
-`tracker/<object>/features` (any object: the marker's x y z, a surface's % painted), from the
+`tracker/<object>/features` (any object: the marker's X Y Z, a surface's % painted), from the
 camera too — from frames taken after the arm settled, so a measurement is never one of the
 moving arm; a feature the camera did not see in them is NaN, not an older value.
 """
@@ -131,7 +131,7 @@ class Performer:
 
 
 class CameraFeatures:
-    """The action's features as camera trackers publish them (`x y z` taken as `X Y Z`), per frame.
+    """The action's features as camera trackers publish them (older recordings' `x y z` taken as `X Y Z`), per frame.
 
     `since(t)` waits up to `wait` s until every tracked object has been published from a frame
     stamped at or after `t` (image stamps and `t` are both wall-clock seconds), and returns the

@@ -198,7 +198,10 @@ def _planner_sizes(quick: dict[str, Any], full: dict[str, Any]) -> Callable[[boo
 
 
 def _job(s: dict[str, Any]) -> str:
-    return f"{s['strategy']} evolution, {s['optimizer']}, {s.get('metric', s['request']['metric'])} fitness"
+    """Strategy, optimizer and fitness as the execution used them (individual: Euclidean per point)."""
+    metric = "euclidean" if s["strategy"] == "individual" else s["request"]["metric"]
+    options = ", ".join(f"{k} {v}" for k, v in s["request"]["options"].items() if k != "max_evaluations")
+    return f"{s['strategy']} evolution, {s['optimizer']}{f' ({options})' if options else ''}, {metric} fitness"
 
 
 def _within(s: dict[str, Any]) -> str:
@@ -275,9 +278,10 @@ EXPERIMENTS: tuple[Experiment, ...] = (
     Experiment("7.2", "recognition", Path("apps/thesis_recognition.yaml"), 600.0,
                _recognition_sizes, _recognition),
     Experiment("7.3.1", "CLEAN by full and individual evolution", Path("apps/thesis_clean.yaml"), 600.0,
-               _planner_sizes(quick={"points": 4, "repetitions": 3, "max-evaluations": 300, "no-perform": True},
+               _planner_sizes(quick={"points": 3, "repetitions": 3, "max-evaluations": 200, "no-perform": True,
+                                     "jobs": ["strategy=full optimizer=ga", "strategy=individual optimizer=cmaes"]},
                               full={"max-evaluations": 3000}), _clean),
     Experiment("7.3.2", "PAINT by IET", Path("apps/thesis_paint.yaml"), 600.0,
-               _planner_sizes(quick={"order": [0, 1, 2, 3], "repetitions": 3, "max-evaluations": 300,
+               _planner_sizes(quick={"order": [0, 1, 2], "repetitions": 3, "max-evaluations": 300,
                                      "no-perform": True}, full={}), _paint),
 )
