@@ -2,10 +2,11 @@
 # PAINT in front of TEO, 7 repetitions each; one tracker follows the object in use (the marker,
 # or the bar for ROTATE; the other is put away) with the features of Table 7.2, and the recorder
 # writes demos/<action>/<NNN>/tracker/held/features/. Then 6 repetitions generalize each action
-# and the 7th is the query:
-#   cgda learn demos/move/00[1-6]/tracker/held/features/data.log --name MOVE --library actions --no-select
+# and the 7th is the query, generalized with 0.25 s intervals (`shared.scripted.RECOGNITION_PERIOD`:
+# 1 s ones average PAINT's presses away):
+#   cgda learn demos/move/00[1-6]/tracker/held/features/data.log --name MOVE --library actions --no-select --period 0.25
 #   cgda recognize demos/*/007/tracker/held/features/data.log --library actions
-# Smaller: the demonstrator's count and duration.
+# Smaller: the demonstrator's count and duration (5 repetitions of 3 s still give every query ≥ 10×).
 name: thesis_recognition
 description: MOVE, ROTATE, CLEAN and PAINT recorded through the simulated camera, 7 repetitions each (thesis 7.2)
 prefix: teoSim
@@ -39,5 +40,6 @@ modules:
     module: demonstrator
     needs: [sim, tracker, recorder]
     ready: {timeout: 30}
-    parameters: {action: [move, rotate, clean, paint], count: 7, duration: 8.0}
+    parameters: {action: [move, rotate, clean, paint], count: 7, duration: 8.0,
+                 paced-by: tracker/held/features}   # a stalled frame pauses the motion, not skips it
     stop_timeout: 3

@@ -37,13 +37,20 @@ from scipy.spatial.transform import Rotation, Slerp
 from shared.scene import PaintWall, WallSpec
 
 RATE = 50.0                               # Hz: the paths' own rate, how often the demonstrator sends a pose
-HAND = np.array([0.66, 0.2, 0.42])        # where the hand-held actions happen in the demos scene (m)
+HAND = np.array([0.66, 0.2, 0.42])        # where CLEAN and MOVE happen in the demos scene (m)
 SPREAD = np.array([0.01, 0.015, 0.015])   # how far from its place a repetition may be done (m, each way)
 BAR = np.array([0.66, -0.2, 0.42])        # where the bar is turned: the right arm's mirror of HAND
 VIEW_PITCH = 25.0                         # the demos scene's camera tilt (deg) at TEO's zero pose
 CAMERA = np.array([-0.044, 0.0, 0.720])   # the demos scene's head camera at TEO's zero pose (m)
-PATCH = WallSpec(origin=(0.66, 0.14, 0.36), rows=2, cols=2, square=0.12, paint_radius=0.05)  # 24 cm at HAND
+# The patch PAINT is done on: 20 cm square, below and left of the CLEAN circle (seen from TEO), so the
+# two hand-held actions happen at places of their own as a person cleans in the air and paints a
+# wall; still within TEO's left arm's reach and the head camera's view.
+PATCH = WallSpec(origin=(0.66, 0.26, 0.16), rows=2, cols=2, square=0.1, paint_radius=0.04)
 AWAY = np.array([0.3, 0.0, -0.5])         # put down below the head camera's view (m)
+# The generalization period (s) recognition (thesis 7.2) uses on these actions: a PAINT press lasts
+# a quarter of a beat (0.5 s in 8 s, 0.19 s in 3 s), and 1 s intervals average it away, so the
+# generalized PAINT and CLEAN differ from their own repetitions as much as from each other.
+RECOGNITION_PERIOD = 0.25
 
 
 @dataclass(frozen=True)

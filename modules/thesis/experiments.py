@@ -145,6 +145,7 @@ def _recognition(folder: Path, run: AppRun) -> list[Row]:
     from shared.cgda.data import DemonstrationSet, read_demonstration
     from shared.cgda.generalization import Generalizer
     from shared.cgda.recognition import cost_matrix
+    from shared.scripted import RECOGNITION_PERIOD
 
     recorded = {a: data_logs(folder / "demos" / a) for a in ACTIONS}
     short = {a: len(f) for a, f in recorded.items() if len(f) < 3}
@@ -158,7 +159,8 @@ def _recognition(folder: Path, run: AppRun) -> list[Row]:
             demos = [read_demonstration(f) for f in files]
             if names is not None:
                 demos = [d.select(names) for d in demos]
-            models.append(Generalizer().fit(DemonstrationSet(demos[:-1]), action.upper()).model_)
+            models.append(Generalizer(period=RECOGNITION_PERIOD).fit(DemonstrationSet(demos[:-1]),
+                                                                     action.upper()).model_)
             queries.append(demos[-1])
         for metric in ("dtw", "euclidean"):
             m = cost_matrix(queries, models, metric)
@@ -174,7 +176,8 @@ def _recognition(folder: Path, run: AppRun) -> list[Row]:
                 "every query matches its own action, by 1-3 orders of magnitude (Tables 7.2, 7.3)"
                 if table == "7.2" else "still all correct with spatial features only (Table 7.3)",
                 f"{right}/{len(m)} matched; best wrong / own cost {ratio.min():.3g}-{ratio.max():.3g}× "
-                f"({len(recorded[ACTIONS[0]]) - 1} generalized + 1 query per action; {features})",
+                f"({len(recorded[ACTIONS[0]]) - 1} generalized at {RECOGNITION_PERIOD:g} s intervals + 1 query per "
+                f"action; {features})",
                 Verdict.REPRODUCED if right == len(m) and ratio.min() >= (MIN_RATIO if table == "7.2" else 1.0)
                 else Verdict.NOT_REPRODUCED,
                 (f"{folder.name}/{fig}",)))

@@ -150,9 +150,12 @@ def test_the_thesis_apps_run_the_chapters_jobs_and_their_size_is_overridable():
     clean = app_jobs("thesis_clean")
     assert [(r.strategy, r.optimizer, r.metric, r.epsilon, r.points) for r, _ in clean] == [
         ("full", "ga", "dtw", 20.0, 10), ("individual", "ga", "dtw", 20.0, 10),
-        ("full", "cmaes", "dtw", 20.0, 10), ("individual", "cmaes", "dtw", 20.0, 10)]
+        ("individual", "ga-lab", "dtw", 20.0, 10), ("full", "cmaes", "dtw", 20.0, 10),
+        ("individual", "cmaes", "dtw", 20.0, 10)]
+    assert clean[2][0].options["gene_bounds"] is None               # the lab's GA on the joint limits
     reduced = app_jobs("thesis_clean", points=4, **{"max-evaluations": 300, "no-perform": True})
     assert {(r.points, r.options["max_evaluations"], r.perform) for r, _ in reduced} == {(4, 300, False)}
+    assert {r.seed for r, _ in app_jobs("thesis_clean", seed=3)} == {3}
     paint = app_jobs("thesis_paint")
     assert [(r.action, r.strategy, r.optimizer, features) for r, features in paint] == [
         ("PAINT_THESIS", "iet", "ga", ["painted"]), ("PAINT", "iet", "ga", None)]   # PAINT: as --demos learns it

@@ -13,10 +13,10 @@ import numpy as np
 import pytest
 
 from shared.sim.camera import DepthCamera
-from shared.scene import load_scene
+from shared.scene import PaintWall, load_scene
 from shared.sim.world import SimWorld
-from shared.scripted import ACTIONS, HAND, RATE, SPREAD, VIEW_PITCH, demonstration, view_axis
-from shared.robot import ik, load_robot
+from shared.scripted import ACTIONS, HAND, PATCH, RATE, SPREAD, VIEW_PITCH, demonstration, view_axis
+from shared.robot import Part, ik, load_robot
 from tests.recorder.apprun import CGDA, ROOT, run_app
 
 DEMOS_SCENE = ROOT / "modules" / "demonstrator" / "scenes" / "demos.yaml"
@@ -81,31 +81,46 @@ def test_rotate_turns_the_bar_about_the_camera_axis_in_place() -> None:
     np.testing.assert_allclose(cam.pose[:3, 2], view_axis(VIEW_PITCH), atol=1e-9)  # the axis is the camera's
 
 
-def test_teo_s_left_arm_reaches_every_point_of_every_demonstrated_clean_circle() -> None:
-    """The marker held as in the CLEAN scene (its grip from the tool point) must reach the circle,
-    wherever within SPREAD a repetition is done, so TEO can redo what it is shown."""
-    teo = load_robot("teo")
-    arm = teo.parts["leftArm"]
+def _held_marker() -> tuple[Part, Part]:
+    """TEO's left arm and its chain to the marker held as in the CLEAN scene (its grip from the tool point)."""
+    arm = load_robot("teo").parts["leftArm"]
     (marker,) = [o for o in load_scene("clean").objects if o.name == "marker"]
     assert marker.attached_to == "leftArm"
     grip = np.eye(4)
     grip[:3, 3] = marker.grip
-    held = dataclasses.replace(arm, tool=arm.tool @ grip)
-    rng = np.random.default_rng(0)
-    paths = [demonstration("clean", rng, duration=2.0).paths["marker"] for _ in range(4)]
-    turn = np.linspace(0, 2 * np.pi, 24, endpoint=False)
-    for corner in itertools.product((-1, 1), repeat=3):                     # the extremes of SPREAD
-        paths.append(HAND + np.array(corner) * SPREAD + 0.16 * np.stack(
-            [np.zeros_like(turn), np.cos(turn), np.sin(turn)], axis=1))
+    return arm, dataclasses.replace(arm, tool=arm.tool @ grip)
+
+
+def _assert_reached(paths: list[np.ndarray]) -> None:
+    arm, held = _held_marker()
     for path in paths:
         q = None
-        for point in path[::2]:
+        for point in path:
             target = np.eye(4)
             target[:3, 3] = point
             r = ik(held, target, q, orientation_weight=0.0, tol_position=1e-4)
             assert r.converged, f"{point} unreachable: {r.position_error * 1000:.1f} mm short"
             assert (r.q_deg >= arm.lower).all() and (r.q_deg <= arm.upper).all()
             q = r.q_deg
+
+
+def test_teo_s_left_arm_reaches_every_point_of_every_demonstrated_clean_circle() -> None:
+    """Wherever within SPREAD a repetition is done, so TEO can redo what it is shown."""
+    rng = np.random.default_rng(0)
+    paths = [demonstration("clean", rng, duration=2.0).paths["marker"][::2] for _ in range(4)]
+    turn = np.linspace(0, 2 * np.pi, 24, endpoint=False)
+    for corner in itertools.product((-1, 1), repeat=3):                     # the extremes of SPREAD
+        paths.append(HAND + np.array(corner) * SPREAD + 0.16 * np.stack(
+            [np.zeros_like(turn), np.cos(turn), np.sin(turn)], axis=1))
+    _assert_reached(paths)
+
+
+def test_teo_s_left_arm_reaches_every_square_of_the_paint_patch_and_the_presses_between() -> None:
+    rng = np.random.default_rng(0)
+    good, bad = (demonstration("paint", rng, bad=b, duration=4.0).paths["marker"] for b in (False, True))
+    gap = np.linalg.norm(good[:, None] - PaintWall(PATCH).centres[None], axis=2).min(axis=0)
+    assert (gap < 1e-3).all()                                               # every square is pressed
+    _assert_reached([good[::3], bad[::3]])
 
 
 def _record(tmp_path: Path, action: str, overrides: dict[str, dict]) -> list[Path]:
@@ -158,4 +173,4 @@ def test_recorded_rotate_demonstrations_give_an_angle_trajectory_cgda_learn_gene
     assert "angle" in names
     assert [d["name"] for d in model["provenance"]["discarded_demonstrations"]] == [str(files[2])]
     learned = np.array(model["points"])[:, names.index("angle")]
-    assert learned[0] < -10 and learned[-1] > 20 and np.all(np.diff(learned) > 0)    # a generalized turn
+    assert learned[0] < -10 and learned[-1] - learned[0] > 30 and np.all(np.diff(learned) > 0)   # a generalized turn

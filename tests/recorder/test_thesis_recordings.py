@@ -4,12 +4,16 @@ other away), and the block task's frames give DMF the thesis's selection."""
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from modules.camera_tracker.config import load_config
 from modules.camera_tracker.tracker import Tracker
 from shared import scripted
 from shared.cgda.data import Demonstration, DemonstrationSet, Feature
 from shared.cgda.dmf import DemonstrationSelector, FeatureSelector, select
+from shared.cgda.generalization import Generalizer
+from shared.cgda.recognition import cost_matrix
+from shared.cgda.synthetic import FOCAL_PX, OBJECTS
 from shared.robot import load_robot
 from shared.scene import load_scene
 from shared.sim.camera import DepthCamera
@@ -64,3 +68,36 @@ def test_the_block_task_seen_through_the_camera_gives_the_thesis_selection() -> 
     result = select(DemonstrationSet(demos), DemonstrationSelector(), FeatureSelector())
     assert result.demonstrations.discarded_.tolist() == [8, 9]
     assert set(result.features.discarded_) == {"x2", "y2", "x1-x2", "y1-y2"}
+
+
+def _seen(d: scripted.Demonstration) -> Demonstration:
+    """What the recognition tracker measures of the held object, without the camera: X Y Z (mm),
+    area (px2, from its depth) and angle on screen (deg; the marker's is 0)."""
+    ((name, path),) = d.paths.items()
+    depth = (path - scripted.CAMERA) @ scripted.view_axis()
+    angle = scripted.seen_angle(d.rpy[name]) if name in d.rpy else np.zeros(len(d.t))
+    values = np.column_stack([1000 * path, FOCAL_PX**2 * OBJECTS[name][1] / depth**2, angle])
+    names = (("X", "mm"), ("Y", "mm"), ("Z", "mm"), ("area", "px2"), ("angle", "deg"))
+    return Demonstration(d.t, values, tuple(Feature(n, u) for n, u in names), d.action)
+
+
+@pytest.mark.timeout(20)
+@pytest.mark.parametrize("count, duration", [(7, 8.0), (5, 3.0)])
+def test_each_scripted_action_is_recognized_10_times_cheaper_than_the_best_wrong_one(count: int,
+                                                                                   duration: float) -> None:
+    """Thesis 7.2 on the paths the demonstrator shows (the app's size and the reduced one): each
+    action's last repetition against every action's others, generalized at `RECOGNITION_PERIOD`, DTW,
+    on what the camera measures (colour left out: constant per object, it only sets ROTATE apart)
+    and on X Y Z alone; each query's own action ≥ 10× below any other."""
+    for seed in (0, 1):
+        rng = np.random.default_rng(seed)
+        seen = {a: [_seen(d.resampled(25.0)) for d in scripted.demonstrations(a, count, rng, duration=duration)]
+                for a in ("move", "rotate", "clean", "paint")}
+        for names in (None, ("X", "Y", "Z")):
+            demos = {a: [d.select(names) if names else d for d in ds] for a, ds in seen.items()}
+            models = [Generalizer(period=scripted.RECOGNITION_PERIOD).fit(DemonstrationSet(ds[:-1]), a).model_
+                      for a, ds in demos.items()]
+            m = cost_matrix([ds[-1] for ds in demos.values()], models, "dtw")
+            wrong = np.where(np.eye(len(m), dtype=bool), np.inf, m).min(axis=1)
+            ratio = wrong / np.diag(m)
+            assert (ratio >= 10).all(), (seed, names, dict(zip(demos, ratio.round(1))))
