@@ -101,20 +101,19 @@ def _blocks(folder: Path, run: AppRun) -> list[Row]:
             kept_by_columns = sel.kept_
         rows.append(Row(
             f"7.1 DMF demonstration selector, summing {reduction} (Fig. {figure})",
-            f"of 10 demonstrations (8 right, 2 wrong), 9 and 10 discarded (§7.1, α = 0.5)",
+            "of 10 demonstrations (8 right, 2 wrong), 9 and 10 discarded (§7.1, α = 0.5)",
             f"{len(demos)} recorded through the camera; discarded {list(discarded)} "
             f"(z: {_zrow(labels, sel.scores_, sel.filter.threshold) or 'none above α'})",
             Verdict.REPRODUCED if discarded == THESIS_BAD_DEMOS else Verdict.NOT_REPRODUCED,
             (f"{folder.name}/{name}",)))
     kept = demos.subset(kept_by_columns)
     table: dict[str, tuple[str, ...]] = {}
+    lines = []
     for norm in Normalization:
         fs = FeatureSelector(normalization=norm).fit(kept)
         table[str(norm)] = fs.discarded_
-        scores = "  ".join(f"{n} {z:+.2f}{'' if n in fs.kept_ else ' (discarded)'}"
-                           for n, z in zip(fs.feature_names_, fs.scores_))
-        with (folder / "table7_1-feature-zscores.txt").open("a") as f:
-            f.write(f"{norm}: {scores}\n")
+        lines.append(f"{norm}: " + "  ".join(f"{n} {z:+.2f}{'' if n in fs.kept_ else ' (discarded)'}"
+                                             for n, z in zip(fs.feature_names_, fs.scores_)))
         if norm is Normalization.NONE:
             plots.zscores(list(fs.feature_names_), fs.scores_, fs.filter.threshold,
                           folder / "fig7_6-features.png", "Feature selection, no normalization")
@@ -124,6 +123,7 @@ def _blocks(folder: Path, run: AppRun) -> list[Row]:
                 f"discarded {list(fs.discarded_)} (z: {_zrow(fs.feature_names_, fs.scores_, fs.filter.threshold)})",
                 Verdict.REPRODUCED if set(fs.discarded_) == set(THESIS_BAD_FEATURES) else Verdict.NOT_REPRODUCED,
                 (f"{folder.name}/fig7_6-features.png",)))
+    (folder / "table7_1-feature-zscores.txt").write_text("\n".join(lines) + "\n")
     rows.append(Row("7.1 feature selector per normalization (Table 7.1)",
                     "z-scores with normalized data (its page is missing from the thesis text)",
                     "; ".join(f"{n}: discards {', '.join(d) or 'none'}" for n, d in table.items()),
@@ -171,24 +171,28 @@ def _recognition(folder: Path, run: AppRun) -> list[Row]:
             fig = f"table{table.replace('.', '_')}-{metric}.png"
             plots.cost_matrix(m, list(ACTIONS), [a.upper() for a in ACTIONS], folder / fig, f"{metric} cost")
             features = ", ".join(models[0].feature_names)
+            claim = ("every query matches its own action, by 1-3 orders of magnitude (Table 7.2)"
+                     if table == "7.2" else "still all correct with spatial features only (Table 7.3)")
+            dtw = metric == "dtw"                   # the thesis's tables are DTW cost matrices
             rows.append(Row(
                 f"7.2 recognition, {title}, {metric.upper()}",
-                "every query matches its own action, by 1-3 orders of magnitude (Tables 7.2, 7.3)"
-                if table == "7.2" else "still all correct with spatial features only (Table 7.3)",
+                claim if dtw else f"beyond the thesis (its DTW tables: {claim})",
                 f"{right}/{len(m)} matched; best wrong / own cost {ratio.min():.3g}-{ratio.max():.3g}× "
                 f"({len(recorded[ACTIONS[0]]) - 1} generalized at {RECOGNITION_PERIOD:g} s intervals + 1 query per "
                 f"action; {features})",
-                Verdict.REPRODUCED if right == len(m) and ratio.min() >= (MIN_RATIO if table == "7.2" else 1.0)
-                else Verdict.NOT_REPRODUCED,
+                Verdict.SHOWN if not dtw else Verdict.REPRODUCED
+                if right == len(m) and ratio.min() >= (MIN_RATIO if table == "7.2" else 1.0) else Verdict.NOT_REPRODUCED,
                 (f"{folder.name}/{fig}",)))
     return rows
 
 
 # ------------------------------------------------------------------------------------------- 7.3
 
-def summaries(folder: Path) -> list[dict[str, Any]]:
-    """Every planner report's `summary.json` under `folder`, in the order the jobs ran."""
-    found = sorted(folder.rglob("summary.json"), key=lambda p: p.stat().st_mtime)
+def summaries(folder: Path, run: AppRun) -> list[dict[str, Any]]:
+    """Every planner report's `summary.json` under `folder/runs`, in the order the jobs ran."""
+    found = sorted((folder / "runs").rglob("summary.json"), key=lambda p: p.stat().st_mtime)
+    if not found:
+        raise RuntimeError(f"no planner report under {folder / 'runs'} (app exit {run.returncode})")
     return [json.loads(p.read_text()) for p in found]
 
 
@@ -220,11 +224,8 @@ def _within(s: dict[str, Any]) -> str:
 
 
 def _clean(folder: Path, run: AppRun) -> list[Row]:
-    found = summaries(folder / "runs")
-    if not found:
-        raise RuntimeError(f"no planner report under {folder / 'runs'} (app exit {run.returncode})")
     rows = []
-    for s in found:
+    for s in summaries(folder, run):
         by = s.get("simulated_max_error_by_feature") or {}
         worst_axis = max(by, key=by.get) if by else None
         thesis_ga = s["optimizer"].startswith("ga")
@@ -241,11 +242,8 @@ def _clean(folder: Path, run: AppRun) -> list[Row]:
 
 
 def _paint(folder: Path, run: AppRun) -> list[Row]:
-    found = summaries(folder / "runs")
-    if not found:
-        raise RuntimeError(f"no planner report under {folder / 'runs'} (app exit {run.returncode})")
     rows = []
-    for s in found:
+    for s in summaries(folder, run):
         thesis_feature = s["features"] == ["painted"]
         painted = s["squares_painted"]
         text = (f"{painted['simulated']}/{s['demonstrated_squares']} squares painted in simulation"
@@ -266,13 +264,12 @@ def _paint(folder: Path, run: AppRun) -> list[Row]:
                             Verdict.REPRODUCED if growth["verdict"].startswith("grows") else Verdict.NOT_REPRODUCED,
                             tuple(str(p.relative_to(folder.parent)) for p in folder.rglob("time_per_point.png"))[:1]))
             if "lab_cumulative_evaluations" in growth:
-                lab = growth["lab_cumulative_evaluations"]
-                ours = growth["cumulative_evaluations"]
-                n = min(len(lab), len(ours))
+                lab, ours = growth["lab_cumulative_evaluations"], growth["cumulative_evaluations"]
                 rows.append(Row("7.3.2 evaluations to paint, beside the lab's steady-state GA",
-                                f"the lab's run: {lab[n - 1]:g} evaluations to point {n} ({lab[-1]:g} to its "
-                                f"last, 94.4 % painted; xgnitive data-SST)",
-                                f"{ours[n - 1]:g} evaluations to point {n}", Verdict.SHOWN))
+                                f"the lab's run: {lab[-1]:g} evaluations to its last point, 94.4 % painted "
+                                f"(xgnitive data-SST, its mean over runs)",
+                                f"{ours[-1]:g} evaluations for {len(ours)} points, "
+                                f"{s['squares_painted']['simulated']} squares painted", Verdict.SHOWN))
     return rows
 
 

@@ -10,7 +10,7 @@ from pathlib import Path
 class Verdict(StrEnum):
     REPRODUCED = "reproduced"
     NOT_REPRODUCED = "not reproduced"
-    SHOWN = "shown (nothing in the thesis text to compare)"
+    SHOWN = "shown (beyond the thesis, or its page is missing)"
     FAILED = "failed to run"
     ABSENT = "not in the project yet"
 
