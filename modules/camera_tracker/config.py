@@ -242,9 +242,10 @@ class TrackerConfig(Spec):
                         need = "object.feature of an object with blobs: 1"
                     if not ok:
                         raise ValueError(f"derived {group.name}.{f.name}: {ref!r} is not {need}")
-                if f.op in ("diff", "absdiff") and self.unit_of(f.a) != self.unit_of(f.b):
+                units = (self.unit_of(f.a), self.unit_of(f.b)) if f.op in ("diff", "absdiff") else ()
+                if units and units[0] != units[1]:
                     raise ValueError(f"derived {group.name}.{f.name}: {f.a} and {f.b} have different units "
-                                     f"({self.unit_of(f.a)} and {self.unit_of(f.b)})")
+                                     f"({units[0]} and {units[1]})")
         return self
 
     def unit_of(self, ref: str) -> str:

@@ -65,6 +65,9 @@ class Tracker:
         self._size = (cam.height, cam.width)
         self._kernels = {o.name: (_kernel(o.open), _kernel(o.close)) for o in config.objects}
         self._regions = {s.name: self._region_mask(s) for s in config.surfaces}
+        # (names, units) per object and derived group: fixed by the config, not worked out per frame
+        self._names = {o.name: config.feature_names(o) for o in config.objects}
+        self._derived_names = {g.name: config.derived_names(g) for g in config.derived}
         ext = np.array(config.extrinsics, float) if config.extrinsics is not None else None
         self._rotation = ext[:3, :3] if ext is not None else np.eye(3)
         self._translation = ext[:3, 3] * 1000.0 if ext is not None else np.zeros(3)   # mm
@@ -94,7 +97,7 @@ class Tracker:
         for obj in self.config.objects:
             blobs = self._blobs(obj, self.mask(obj.colour, planes, hsv), hsv, depth)
             self.blobs[obj.name] = blobs
-            names, units = self.config.feature_names(obj)
+            names, units = self._names[obj.name]
             for k, label in enumerate(self.config.published(obj)):
                 feats = blobs[k].features if k < len(blobs) else None
                 if feats is not None and obj.blobs == 1:
@@ -103,7 +106,7 @@ class Tracker:
         for surf in self.config.surfaces:
             out.append(self._painted(surf, planes, hsv))
         for group in self.config.derived:
-            names, units = self.config.derived_names(group)
+            names, units = self._derived_names[group.name]
             values = None
             if all(ref.partition(".")[0] in measured for f in group.features for ref in (f.a, f.b) if ref):
                 values = dict(zip(names, (_derive(f.op, f.a, f.b, measured) for f in group.features)))

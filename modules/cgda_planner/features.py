@@ -131,7 +131,7 @@ class FeatureMap:
     def goal(self, generalized: np.ndarray) -> WallGoal | None:
         """The wall action's goal from its generalized trajectory (None for an action without a wall):
         the squares its final % paints (% × squares / 100), in its order when it carries the centroid."""
-        if self.wall is None or "painted" not in self.keys:
+        if "painted" not in self.keys:                # the constructor refused % without a wall
             return None
         count = int(np.rint(generalized[-1, self.keys.index("painted")] / 100.0 * self.squares))
         if not set(WALL) <= set(self.keys):

@@ -34,8 +34,9 @@ def thesis(
     from . import report
     from .experiments import EXPERIMENTS
 
-    chosen = [e for e in EXPERIMENTS if only is None or e.key in only.split(",")]
-    unknown = set(only.split(",")) - {e.key for e in EXPERIMENTS} if only else set()
+    asked = None if only is None else set(only.split(","))
+    chosen = [e for e in EXPERIMENTS if asked is None or e.key in asked]
+    unknown = (asked or set()) - {e.key for e in EXPERIMENTS}
     if unknown or not chosen:
         typer.echo(f"error: --only: unknown experiment(s) {sorted(unknown)}; "
                    f"choose from {', '.join(e.key for e in EXPERIMENTS)}", err=True)

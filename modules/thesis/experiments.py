@@ -90,15 +90,12 @@ def _blocks(folder: Path, run: AppRun) -> list[Row]:
     demos = read_demonstrations(files, limits=BLOCK_LIMITS)
     rows = []
     labels = [str(i + 1) for i in range(len(demos))]
-    kept_by_columns = None
-    for reduction, figure in ((Reduction.COLUMNS, "7.4"), (Reduction.ROWS, "7.5")):
-        sel = DemonstrationSelector(reduction=reduction).fit(demos)
+    selectors = {r: DemonstrationSelector(reduction=r).fit(demos) for r in (Reduction.COLUMNS, Reduction.ROWS)}
+    for (reduction, sel), figure in zip(selectors.items(), ("7.4", "7.5")):
         discarded = tuple(int(i) + 1 for i in sel.discarded_)
         name = f"fig{figure.replace('.', '_')}-demonstrations-{reduction}.png"
         plots.zscores(labels, sel.scores_, sel.filter.threshold, folder / name,
                       f"Demonstration selection, summing {reduction}, no normalization")
-        if reduction is Reduction.COLUMNS:
-            kept_by_columns = sel.kept_
         rows.append(Row(
             f"7.1 DMF demonstration selector, summing {reduction} (Fig. {figure})",
             "of 10 demonstrations (8 right, 2 wrong), 9 and 10 discarded (§7.1, α = 0.5)",
@@ -106,7 +103,7 @@ def _blocks(folder: Path, run: AppRun) -> list[Row]:
             f"(z: {_zrow(labels, sel.scores_, sel.filter.threshold) or 'none above α'})",
             Verdict.REPRODUCED if discarded == THESIS_BAD_DEMOS else Verdict.NOT_REPRODUCED,
             (f"{folder.name}/{name}",)))
-    kept = demos.subset(kept_by_columns)
+    kept = demos.subset(selectors[Reduction.COLUMNS].kept_)      # the thesis's selector, then features
     table: dict[str, tuple[str, ...]] = {}
     lines = []
     for norm in Normalization:

@@ -31,7 +31,7 @@ from typing import Any
 
 import numpy as np
 from shared.cgda.dtw import dtw_independent
-from shared.cgda.optimizers import as_bounds, make_optimizer
+from shared.cgda.optimizers import Optimizer, as_bounds, make_optimizer
 
 Evaluator = Callable[[np.ndarray], np.ndarray]
 Metric = Callable[[np.ndarray, np.ndarray], np.ndarray]
@@ -184,8 +184,11 @@ class Execution:
             self._metric = self.metric
         if self.epsilon is not None and not (np.isfinite(self.epsilon) and self.epsilon >= 0):
             raise ValueError(f"epsilon must be a finite number >= 0, got {self.epsilon}")
-        make_optimizer(self.optimizer, self.bounds, 0,                               # fail early on bad options
-                       **{"target": self.epsilon, **self.optimizer_options})
+        self._optimizer(self.bounds, 0)                                   # fail early on bad options
+
+    def _optimizer(self, bounds: np.ndarray, seed: int) -> Optimizer:
+        """One point's optimizer: ε as its target unless the options say otherwise."""
+        return make_optimizer(self.optimizer, bounds, seed, **{"target": self.epsilon, **self.optimizer_options})
 
     @property
     def dof(self) -> int:
@@ -226,8 +229,7 @@ class Execution:
         for the joint trajectory `trajectories(X)`, whose last k points are the ones evolved and
         whose features are compared by `metric` with `generalized` (the target over the same points)."""
         t0 = time.perf_counter()
-        opt = make_optimizer(self.optimizer, bounds, point_seed(run.seed, start),
-                             **{"target": self.epsilon, **self.optimizer_options})
+        opt = self._optimizer(bounds, point_seed(run.seed, start))
         best_f, best_features = np.inf, None
         while not opt.stop():
             X = opt.ask()

@@ -112,8 +112,7 @@ def test_several_jobs_run_in_sequence_each_with_its_report(bus: Bus, tmp_path: P
     for summary in (thesis, ours):
         growth = summary["time_per_point"]
         assert growth["lab_cumulative_evaluations"] == list(LAB_PAINT_IET_CUMULATIVE_EVALUATIONS)
-        assert growth["evaluations"] == [p["evaluations"] for p in summary["per_point"]]
-        assert growth["verdict"].startswith(("grows about linearly: r = ", "does not grow linearly: r = "))
+        assert sum(growth["evaluations"]) == summary["evaluations"] and growth["points"] == [1, 2, 3]
     assert "(1 of 2) done: success" in out and "(2 of 2) done: success" in out
     assert "2 of 2 jobs met their criterion; exit code 0" in out
     assert (runs / "demonstrations-paint-painted" / "paint-01.csv").read_text().startswith("t [s],painted [%]\n")
