@@ -101,6 +101,7 @@ def test_watchdog_holds_position_when_stream_stops(rig: Rig) -> None:
     assert rig.hw.positions()[3] > 2.0                   # it was moving
     assert wait_until(lambda: rig.board.watchdog_trips == 1, 1.0)
     assert rig.rpc.call("get", "icmd", "cmod", 3) == "posd"
+    time.sleep(0.2)               # the hold target is the last state the board read: the arm may be a period past it
     held = rig.hw.positions()[3]
     time.sleep(0.4)
     assert rig.hw.positions()[3] == pytest.approx(held, abs=0.5)
