@@ -72,7 +72,10 @@ def test_a_killed_planner_resumes_from_its_checkpoint(bus, tmp_path, paint_demos
     before = json.loads(checkpoint.read_text())["steps"]
     seen = [m for m in iter(lambda: progress.recv(timeout=0.2), None)]
     assert seen and seen[0].points == len(ORDER) and seen[0].action == "PAINT"
-    assert max(m.evaluations for m in seen) >= sum(s["evaluations"] for s in before)
+    # the checkpoint is written before a point is announced decided, so a kill between the two leaves it ahead,
+    # never behind: every point announced as decided is in it
+    decided = [m.point for m in seen if m.text.startswith("point ") and " decided" in m.text]
+    assert decided and max(decided) <= len(before)
     assert not (run / "summary.json").exists()
 
     resumed = start_planner(bus, tmp_path, "--resume", "--exit")
