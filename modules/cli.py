@@ -23,6 +23,8 @@ COMMANDS: tuple[tuple[str, str, str], ...] = (
      "modules.supervisor.cli:run"),
     ("ls", "List live modules and the keys each publishes, subscribes to and serves.",
      "modules.supervisor.cli:ls"),
+    ("agent", "Start, watch and stop modules on this host for a supervisor on another (`host:` in app files).",
+     "modules.supervisor.agent:agent"),
     ("console", "Word commands to a module, as `yarp rpc` sends them: a REPL, or a script from -c or stdin.",
      "modules.console.cli:console"),
     ("echo", "Print the samples on a key, decoded by their schema.", "modules.console.cli:echo"),

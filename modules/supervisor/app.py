@@ -21,6 +21,7 @@ from pydantic_core import ErrorDetails
 
 from shared.bus import validate_chunk, validate_key
 from shared.bus.settings import DEFAULT_ROUTER
+from shared.launch import Overrides, apply_overrides
 from shared.yamlfile import YamlFileError, describe, problem, read_yaml, validate
 
 SUPERVISOR_NAME = "supervisor"
@@ -73,6 +74,7 @@ def _package(value: str) -> str:
 
 
 ModuleId = Annotated[str, _chunk("module id")]
+HostId = Annotated[str, _chunk("host name")]
 Prefix = Annotated[str, _chunk("prefix")]
 KeyExpr = Annotated[str, AfterValidator(_key)]
 Scalar = str | int | float | bool
@@ -102,27 +104,35 @@ class ModuleSpec(_Strict):
         default_factory=dict, description="{flag: value} → --flag value (true → --flag), or literal arguments")
     prefix: Prefix | None = Field(None, description="key prefix (CGDA_PREFIX); the app's prefix by default")
     needs: list[ModuleId] = Field(default_factory=list, description="ids started and ready before this one")
+    spawn: Literal["ready", "early"] = Field("ready", description=(
+        "ready: spawned once every module of `needs` is ready; early: spawned with the app, imports "
+        "while its needs start and runs once they are ready (a `module` only; see modules/supervisor/gate.py)"))
     ready: Ready = Field(default_factory=Ready)
     restart: Literal["never", "on-failure", "always"] = "never"
     max_restarts: NonNegativeInt = 5
     backoff: PositiveFloat = Field(0.5, description="first restart delay (s), doubled on each quick failure")
     env: dict[Annotated[str, AfterValidator(_env_name)], Scalar] = Field(default_factory=dict)
     stop_timeout: PositiveFloat = Field(5.0, description="seconds allowed to each of SIGINT and SIGTERM")
+    host: HostId | None = Field(None, description="a host of `hosts`: started there by its agent; default this one")
 
     @model_validator(mode="after")
     def _one_program(self) -> "ModuleSpec":
         if (self.module is None) == (self.command is None):
             raise ValueError("give exactly one of `module` (a package under modules/) or `command`")
+        if self.spawn == "early" and self.module is None:
+            raise ValueError("spawn: early is for a `module` (its imports run while it waits); not a `command`")
         return self
 
-    def argv(self) -> list[str]:
-        """The command line this module is started with."""
+    def argv(self, python: str = sys.executable) -> list[str]:
+        """The command line this module is started with; `python` stands for the interpreter
+        (an agent on another host runs its own)."""
         if self.module is not None:
-            head = [sys.executable, "-m", f"modules.{self.module}", "--name", self.id]
+            run = ["modules.supervisor.gate", self.module] if self.spawn == "early" else [f"modules.{self.module}"]
+            head = [python, "-m", *run, "--name", self.id]
         else:
             assert self.command is not None
             program, *args = (str(word) for word in self.command)
-            head = [sys.executable if program in ("python", "python3") else program, *args]
+            head = [python if program in ("python", "python3") else program, *args]
         return head + parameter_args(self.parameters)
 
 
@@ -135,12 +145,19 @@ class ZenohSpec(_Strict):
                                                   "relative to the app file")
 
 
+class HostSpec(_Strict):
+    """A host whose agent (`cgda agent --host NAME`) starts the modules placed on it."""
+    description: str = ""
+    timeout: PositiveFloat = Field(10.0, description="seconds to wait for the agent when a module there starts")
+
+
 class App(_Strict):
     """An experiment: its modules, how they depend on each other, and the bus they share."""
     name: Prefix
     description: str = ""
     prefix: Prefix = Field("teoSim", description="default key prefix of every module")
     zenoh: ZenohSpec = Field(default_factory=ZenohSpec)
+    hosts: dict[HostId, HostSpec] = Field(default_factory=dict, description="other hosts, for modules' `host`")
     modules: list[ModuleSpec] = Field(min_length=1)
     main: ModuleId | None = Field(None, description="the module whose exit ends the app, with its exit code")
 
@@ -186,11 +203,24 @@ def schema() -> dict[str, Any]:
     return App.model_json_schema()
 
 
-def load_app(path: Path) -> App:
-    """Reads and checks an app file; raises AppError listing every problem with its line."""
+def load_app(path: Path, overrides: Overrides | None = None) -> App:
+    """Reads and checks an app file (with `overrides` applied); raises AppError listing every problem."""
+    return check_app(read_app(path, overrides), path)
+
+
+def read_app(path: Path, overrides: Overrides | None = None, source: str | None = None) -> Any:
+    """The app file's round-trip tree with `overrides` (given in `source`, default the file) applied:
+    what is checked, run and copied into the run folder (comments kept), so the copy is what ran."""
     tree = read_yaml(path, AppError)
     if not isinstance(tree, dict):
         raise AppError([f"{path}:1: an app file is a mapping (name, modules, ...), not {type(tree).__name__}"])
+    if overrides:
+        apply_overrides(tree, overrides, source or str(path), AppError)
+    return tree
+
+
+def check_app(tree: Any, path: Path) -> App:
+    """An app tree (from `read_app`) checked; problems name `path`, the line and the field."""
     app = validate(App, tree, path, AppError, item_key=ID, message=_message)
     where: Where = functools.partial(problem, path, tree, item_key=ID)
     problems = _check_graph(app, where) + _check_programs(app, where)
@@ -212,6 +242,9 @@ def _check_graph(app: App, where: Where) -> list[str]:
             why = "is the supervisor's own name" if m.id == SUPERVISOR_NAME else "is used twice"
             problems.append(where(("modules", i, "id"), f"module id {m.id!r} {why}"))
         seen.add(m.id)
+        if m.host is not None and m.host not in app.hosts:
+            known = f"hosts: {', '.join(sorted(app.hosts))}" if app.hosts else "the app file has no `hosts`"
+            problems.append(where(("modules", i, "host"), f"unknown host {m.host!r} ({known})"))
         for j, need in enumerate(m.needs):
             if need not in ids:
                 problems.append(where(("modules", i, "needs", j), f"unknown module {need!r} (modules: {', '.join(sorted(ids))})"))
@@ -234,8 +267,8 @@ def _check_programs(app: App, where: Where) -> list[str]:
         if m.module is not None and not (root.joinpath(*m.module.split(".")) / "__main__.py").is_file():
             problems.append(where(("modules", i, "module"),
                                   f"no module package modules/{m.module.replace('.', '/')} with a __main__.py"))
-        if m.command is not None and str(m.command[0]) not in ("python", "python3") and \
-                shutil.which(str(m.command[0])) is None:
+        if m.command is not None and m.host is None and str(m.command[0]) not in ("python", "python3") and \
+                shutil.which(str(m.command[0])) is None:      # another host's PATH is its agent's to check
             problems.append(where(("modules", i, "command"), f"program {m.command[0]!r} not found on PATH"))
         if m.module is not None and isinstance(m.parameters, dict):
             for flag in m.parameters.keys() & RESERVED_PARAMETERS.keys():

@@ -25,7 +25,9 @@ import zenoh
 import zenoh.ext as zext
 
 from modules.supervisor.app import SUPERVISOR_NAME, App, ModuleSpec
+from modules.supervisor.gate import gate_key
 from modules.supervisor.process import Console, ManagedProcess, become_subreaper, end_processes
+from modules.supervisor.remote import AgentLink, RemoteProcess
 from shared.bus import BusSettings, Node, Presence, RpcError, Vocabulary
 from shared.contracts import keys
 
@@ -44,7 +46,7 @@ class Child:
     spec: ModuleSpec
     env: dict[str, str]
     log_file: Path
-    proc: ManagedProcess | None = None
+    proc: ManagedProcess | RemoteProcess | None = None
     state: str = "pending"          # pending, starting, running, backoff, stopping, stopped, exited, failed
     restarts: int = 0
     last_exit: int | None = None
@@ -112,17 +114,24 @@ class Supervisor:
         self.log = logging.getLogger(SUPERVISOR_NAME)
         self.children = {m.id: Child(m, self._env_for(m), run_dir / "logs" / f"{m.id}.log") for m in app.modules}
         self.order = [m.id for batch in app.start_batches() for m in batch]
+        self._gates: list[zenoh.LivelinessToken] = []   # held for the app's life: a restart passes at once
         self._events: queue.SimpleQueue[tuple[str, Any]] = queue.SimpleQueue()   # put() is signal-safe
         self._wake = threading.Event()
         self._stop_requested = False
+        self._agents: dict[str, AgentLink] = {}
         self.node: Node
         self.presence: Presence
 
     def _env_for(self, spec: ModuleSpec) -> dict[str, str]:
+        """A local module gets this environment, pointed at our router; one on another host gets only
+        the app's part, which its agent lays over its own environment and points at its own router."""
         bus = replace(self.settings, mode="peer", connect=self.settings.listen, listen=("tcp/127.0.0.1:0",),
-                      prefix=spec.prefix or self.app.prefix)
+                      prefix=spec.prefix or self.app.prefix).to_env()
         own = {k: str(v).lower() if isinstance(v, bool) else str(v) for k, v in spec.env.items()}
-        return {**os.environ, **bus.to_env(), "PYTHONUNBUFFERED": "1", **own}
+        if spec.host is not None:
+            return {**{k: v for k, v in bus.items() if k not in ("CGDA_CONNECT", "CGDA_LISTEN")},
+                    "PYTHONUNBUFFERED": "1", **own}
+        return {**os.environ, **bus, "PYTHONUNBUFFERED": "1", **own}
 
     # -- the whole run ---------------------------------------------------------------------------
     def run(self) -> int:
@@ -178,52 +187,80 @@ class Supervisor:
 
     # -- starting ----------------------------------------------------------------------------------
     def _start_all(self) -> bool:
-        """Starts batch after batch of the dependency order; False when a stop came first."""
-        for batch in self.app.start_batches():
-            checks: dict[str, ReadyCheck] = {}
-            try:
-                for spec in batch:
-                    checks[spec.id] = ReadyCheck(self.node.session, spec, self.presence, self._wake)
-                    self._spawn(self.children[spec.id])
-                if not self._await_ready(batch, checks):
-                    return False
-            finally:
-                for check in checks.values():
-                    check.close()
-        return True
+        """Spawns each module as soon as every module it needs is ready, not when a whole tier is, so
+        independent branches of the dependency graph start side by side; False when a stop came first."""
+        checks: dict[str, ReadyCheck] = {}
+        try:
+            return self._await_ready(checks)
+        finally:
+            for check in checks.values():
+                check.close()
 
     def _spawn(self, child: Child) -> None:
+        spec = child.spec
         try:
-            child.proc = ManagedProcess(child.spec.id, child.spec.argv(), child.env, child.log_file,
-                                        self.console, self._on_exit)
-        except OSError as exc:
-            raise StartError(str(exc)) from None
+            if spec.host is None:
+                child.proc = ManagedProcess(spec.id, spec.argv(), child.env, child.log_file, self.console, self._on_exit)
+            else:
+                child.proc = self._agent(spec.host).spawn(spec.id, spec.argv(python="python"), child.env,
+                                                          child.log_file, self.console, self._on_exit)
+        except (OSError, RpcError) as exc:
+            raise StartError(str(exc) if isinstance(exc, OSError) else f"{spec.id}: {exc}") from None
         child.state, child.restart_at = "starting", None
-        self.log.info("started %s (pid %d)", child.spec.id, child.proc.pid)
+        self.log.info("started %s%s (pid %d)", spec.id, f" on {spec.host}" if spec.host else "", child.proc.pid)
 
-    def _await_ready(self, batch: list[ModuleSpec], checks: dict[str, ReadyCheck]) -> bool:
-        started = time.monotonic()
-        waiting = list(batch)
-        while waiting:
+    def _agent(self, host: str) -> AgentLink:
+        """The link to `host`'s agent, made when a module there first starts."""
+        if host not in self._agents:
+            self._agents[host] = AgentLink(self.node, host, self.app.hosts[host].timeout)
+        return self._agents[host]
+
+    def _await_ready(self, checks: dict[str, ReadyCheck]) -> bool:
+        """Until every module is ready: starts (in file order) each module whose needs are all ready —
+        spawns it, or opens the gate of a `spawn: early` one spawned at once — and checks each against
+        its own `ready`, timed from the moment its needs were ready."""
+        for spec in self.app.modules:
+            if spec.spawn == "early":
+                self._spawn_checked(spec, checks)
+        since: dict[str, float] = {}       # when each module's needs were ready: its readiness clock
+        ready: set[str] = set()
+        while len(ready) < len(self.children):
             if self._stop_requested:
                 return False
-            for spec in list(waiting):
-                child = self.children[spec.id]
+            for spec in [s for s in self.app.modules if s.id not in since and ready.issuperset(s.needs)]:
+                if spec.spawn == "early":
+                    self._gates.append(self.node.session.liveliness().declare_token(gate_key(spec.id)))
+                    self.log.info("%s may start: its needs are ready", spec.id)
+                else:
+                    self._spawn_checked(spec, checks)
+                since[spec.id] = time.monotonic()
+            became_ready = False
+            for module_id in [i for i in checks if i not in ready]:
+                child = self.children[module_id]
+                spec = child.spec
                 assert child.proc is not None
-                missing = checks[spec.id].missing()
+                waiting = [n for n in spec.needs if n not in ready]      # an early module at its gate
+                missing = [f"{', '.join(waiting)} to be ready"] if waiting else checks[module_id].missing()
                 if not missing:
-                    waiting.remove(spec)
+                    ready.add(module_id)
+                    became_ready = True
                     child.state = "running"
-                    self.log.info("%s ready after %.2f s", spec.id, time.monotonic() - started)
+                    self.log.info("%s ready after %.2f s", module_id, time.monotonic() - since[module_id])
                 elif not child.proc.running:
-                    raise StartError(f"{spec.id} exited with code {child.proc.returncode} before it was ready "
+                    raise StartError(f"{module_id} exited with code {child.proc.returncode} before it was ready "
                                      f"(waiting for {', '.join(missing)}); see {child.log_file}")
-                elif time.monotonic() - started > spec.ready.timeout:
-                    raise StartError(f"{spec.id} not ready within {spec.ready.timeout:g} s: still waiting for "
+                elif module_id in since and time.monotonic() - since[module_id] > spec.ready.timeout:
+                    raise StartError(f"{module_id} not ready within {spec.ready.timeout:g} s: still waiting for "
                                      f"{', '.join(missing)}; see {child.log_file}")
-            self._wake.wait(0.02)
-            self._wake.clear()
+            if not became_ready:            # a module that became ready may unblock others at once
+                self._wake.wait(0.02)
+                self._wake.clear()
         return True
+
+    def _spawn_checked(self, spec: ModuleSpec, checks: dict[str, ReadyCheck]) -> None:
+        """Spawns a module with its readiness check declared first, so no first sample is missed."""
+        checks[spec.id] = ReadyCheck(self.node.session, spec, self.presence, self._wake)
+        self._spawn(self.children[spec.id])
 
     # -- running -----------------------------------------------------------------------------------
     def _on_exit(self, proc: ManagedProcess) -> None:
@@ -304,7 +341,7 @@ class Supervisor:
         proc = child.proc
         alive = child.spec.id in self.presence.alive
         state = "running" if child.state == "starting" and (alive or not child.spec.ready.presence) else child.state
-        return {"id": child.spec.id, "state": state, "alive": alive, "restarts": child.restarts,
+        return {"id": child.spec.id, "host": child.spec.host, "state": state, "alive": alive, "restarts": child.restarts,
                 "pid": proc.pid if proc and proc.running else None, "last_exit": child.last_exit,
                 "uptime": round(proc.uptime(), 3) if proc and proc.running else 0.0}
 

@@ -14,15 +14,12 @@ import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
-
-from ruamel.yaml import YAML
 
 from shared.bus import free_endpoint
+from shared.launch import Overrides, apply_overrides, write_document
+from shared.yamlfile import YamlFileError, read_yaml
 
 ROOT = Path(__file__).resolve().parents[2]
-Overrides = dict[str, dict[str, Any]]
-"""module id → {parameter: value}; a value of None removes the parameter."""
 
 
 class ExperimentError(RuntimeError):
@@ -47,27 +44,15 @@ class AppRun:
 
 
 def sized_app(app: Path, overrides: Overrides, out: Path) -> Path:
-    """Writes `app` with `overrides` applied to `out` and returns `out`."""
-    yaml = YAML()
+    """Writes `app` with `overrides` applied (the rule of `cgda run APP MODULE.PARAM=VALUE`) to `out`."""
     try:
-        doc = yaml.load((ROOT / app).read_text())
-    except (OSError, ValueError) as e:
-        raise ExperimentError(f"{app}: {e}") from None
-    modules = {m["id"]: m for m in doc["modules"]}
-    for module_id, params in overrides.items():
-        if module_id not in modules:
-            raise ExperimentError(f"{app}: no module {module_id!r} to set {sorted(params)} on; "
-                                  f"modules: {sorted(modules)}")
-        target = modules[module_id].setdefault("parameters", {})
-        for name, value in params.items():
-            if value is None:
-                target.pop(name, None)
-            else:
-                target[name] = value
-    out.parent.mkdir(parents=True, exist_ok=True)
-    with out.open("w") as f:
-        yaml.dump(doc, f)
-    return out
+        tree = read_yaml(ROOT / app)
+        if not isinstance(tree, dict):
+            raise YamlFileError(f"{app}: not an app file (a mapping: name, modules, ...)")
+        apply_overrides(tree, overrides, str(app))
+    except YamlFileError as e:
+        raise ExperimentError(str(e)) from None
+    return write_document(tree, out)
 
 
 def run_app(app: Path, overrides: Overrides, folder: Path, timeout: float) -> AppRun:
