@@ -34,6 +34,7 @@ modules:
   - id: planner
     module: cgda_planner
     needs: [sim, control, tracker]
+    spawn: early                # imports while its needs start (modules/supervisor/gate.py)
     parameters:
       scene: clean
       library: runs/library
@@ -41,7 +42,7 @@ modules:
       demos: clean
       centre: [633, 533, 456]
       execute: CLEAN
-      set: [strategy=individual, optimizer=cmaes, arm=leftArm, "joints=[0,1,3]", seed=0, epsilon=12, tolerance=20,
+      set: [strategy=individual, optimizer=cmaes, arm=leftArm, "joints=[0,1,3]", seed=0, epsilon=12, tolerance=20, warm_start=true,
             segment=0.5]
       exit: true
     ready: {timeout: 30}

@@ -40,6 +40,7 @@ modules:
   - id: planner
     module: cgda_planner
     needs: [sim, worker, control, tracker]
+    spawn: early                # imports while its needs start (modules/supervisor/gate.py)
     parameters:
       scene: apps/scenes/paint_wall.yaml
       library: runs/library
@@ -47,7 +48,7 @@ modules:
       demos: paint
       order: [0, 1, 2, 3, 7, 6, 5, 4, 8, 9, 10, 11, 15, 14, 13, 12]
       execute: PAINT
-      set: [strategy=iet, optimizer=cmaes, arm=rightArm, "joints=[0,1,3]", seed=0, epsilon=8, segment=0.5,
+      set: [strategy=iet, optimizer=cmaes, arm=rightArm, "joints=[0,1,3]", seed=0, epsilon=8, segment=0.5, warm_start=true,
             "options={\"restarts\": 6, \"max_evaluations\": 5000}"]
       exit: true
     ready: {timeout: 30}

@@ -46,6 +46,7 @@ modules:
   - id: planner
     module: cgda_planner
     needs: [sim, worker, control, tracker]
+    spawn: early                # imports while its needs start (modules/supervisor/gate.py)
     parameters:
       scene: apps/scenes/paint_wall.yaml
       library: runs/library

@@ -13,11 +13,12 @@ from dataclasses import dataclass, field
 from typing import Any, Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
+import psutil
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from shared.scene import WallSpec
 from shared.bus import Node
-from shared.cgda.execution import STRATEGIES, Execution, ExecutionResult, Progress
+from shared.cgda.execution import STRATEGIES, Execution, ExecutionResult, Progress, travel
 from shared.cgda.generalization import GeneralizedAction
 from shared.robot.model import Part
 
@@ -57,6 +58,9 @@ class ExecuteRequest(BaseModel):
         "(PAINT: 0 → 4 → 1 performed, 0 → 1 simulated)"))
     perform: bool = True
     segment: float = Field(1.0, gt=0, le=30, description="seconds per point when performing")
+    warm_start: bool = Field(False, description=(
+        "beyond the thesis: search each point from the previous one and, within ε, prefer the nearest "
+        "(shorter searches and paths); individual and iet only"))
 
     @field_validator("joints")
     @classmethod
@@ -87,6 +91,12 @@ class ExecuteRequest(BaseModel):
             first = e.errors()[0]
             where = ".".join(str(x) for x in first["loc"])
             raise RequestError(f"execute: --{where}: {first['msg']} (got {first.get('input')!r})") from None
+
+    @model_validator(mode="after")
+    def _warm_start_per_point(self) -> ExecuteRequest:
+        if self.warm_start and self.strategy == "full":
+            raise ValueError("warm_start searches point by point: use it with strategy individual or iet")
+        return self
 
     def check_against(self, part: Part) -> None:
         bad = [j for j in self.joints if not 0 <= j < part.dof]
@@ -149,14 +159,15 @@ class Job:
                   best_fitness=p.best_fitness)
 
     def _run(self) -> None:
-        r, t0 = self.request, time.perf_counter()
+        r, t0, t_started = self.request, time.perf_counter(), time.time()
         target = self.target()
         features = FeatureMap(self.model.feature_names, self.wall)
         start = np.zeros(self.part.dof)                     # the scene's reset pose
         bounds = np.column_stack([self.part.lower[list(r.joints)], self.part.upper[list(r.joints)]])
         evaluate = SimRollouts(self.node, r.arm, r.joints, start, features, self.prefix, r.substeps)
         execution = Execution(evaluate, bounds, strategy=r.strategy, optimizer=r.optimizer,
-                              optimizer_options=r.options, metric=r.metric, epsilon=r.epsilon)
+                              optimizer_options=r.options, metric=r.metric, epsilon=r.epsilon,
+                              start=start[list(r.joints)], warm_start=r.warm_start)
         steps = self.folder.load_steps()
         resumed_from = sum(len(s.joints) for s in steps)
         self._set(points=len(target), point=resumed_from, evaluations=sum(s.evaluations for s in steps),
@@ -168,12 +179,14 @@ class Job:
                                             f"{step.errors.max():.3g}")
         result = ExecutionResult(r.strategy, tuple(steps))
         evolution_s = time.perf_counter() - t0
+        asked = evaluate.rollouts
         # the winner as one whole trajectory, as the robot will move through it
         simulated = evaluate(result.joints[None])[0]
         simulated_order = evaluate.last_orders[0]
         performance, performance_error = None, None
+        t_perform = time.perf_counter()
         if r.perform:
-            self._set(state="performing", text="streaming the winner through the controller manager")
+            self._set(state="performing", text="performing the winner through the controller manager")
             performer = Performer(self.node, r.arm, list(r.joints), self.part.lower, self.part.upper,
                                   np.array([j.max_velocity for j in self.part.joints]), features, self.prefix,
                                   segment=r.segment)
@@ -183,11 +196,28 @@ class Job:
                 if self.cancel.is_set():
                     raise Cancelled() from None
                 performance_error = f"{type(exc).__name__}: {exc}"
+        performing_s = time.perf_counter() - t_perform
         summary = summarize(r, self.model, target, features, result, simulated, simulated_order, performance,
                             resumed_from, evolution_s, time.perf_counter() - t0, sorted(evaluate.workers),
                             performance_error)
+        summary["travel"] = {"simulated": travel(start[list(r.joints)], result.joints)}
+        if performance is not None:
+            summary["travel"]["performed"] = travel(start, performance.joints)
+        plot(self.folder.path, self.model, target, result, simulated, performance, summary["time_per_point"],
+             start[list(r.joints)], r.joints)
+        summary["accounting"] = {
+            "evaluations_asked": result.evaluations,
+            "evaluations_asked_this_run": asked,
+            "rollouts_this_run": evaluate.rollouts,
+            "distinct_trajectories_this_run": len(evaluate.distinct),
+            "seconds": {"planner_start": t_started - psutil.Process().create_time(), "evolution": evolution_s,
+                        "performing": performing_s, "report": time.perf_counter() - t_perform - performing_s},
+            "note": ("evaluations_asked: what the optimizers asked for over every point, resumed ones included; "
+                     "the _this_run counts are this process's rollouts (the extra one simulates the whole "
+                     "winner) and how many of them were distinct joint trajectories"),
+        }
+        summary["provenance"] = report.provenance(r.seed)
         self.folder.write_summary(summary)
-        plot(self.folder.path, self.model, target, result, simulated, performance, summary["time_per_point"])
         if performance_error is not None:
             self._set(state="failed", exit_code=EXIT_FAILED, text=f"{performance_error}; the evolution's report is "
                                                                   f"in {self.folder.path.resolve()}")
@@ -296,11 +326,14 @@ def time_per_point(r: ExecuteRequest, features: FeatureMap, result: ExecutionRes
 
 
 def plot(folder, model: GeneralizedAction, target: np.ndarray, result: ExecutionResult, simulated: np.ndarray,
-         performance: Performance | None, growth: dict[str, Any] | None) -> None:
+         performance: Performance | None, growth: dict[str, Any] | None, start: np.ndarray,
+         joints: tuple[int, ...]) -> None:
     units = [f.unit for f in model.features]
     report.features_plot(folder / "features.png", model.feature_names, units, target, simulated,
                          None if performance is None else performance.measured,
                          None if performance is None else performance.camera)
     report.fitness_plot(folder / "fitness.png", result.steps)
     report.time_plot(folder / "time_per_point.png", result.steps, growth)
+    report.joints_plot(folder / "joints.png", joints, start, result.joints,
+                       None if performance is None else performance.joints[:, list(joints)])
 

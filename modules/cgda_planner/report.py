@@ -15,7 +15,13 @@ Figures are drawn off-screen on matplotlib's Agg canvas (no display, no pyplot s
 from __future__ import annotations
 
 import json
+import os
+import platform
+import re
+import subprocess
+import tempfile
 import time
+from importlib import metadata
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -25,7 +31,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from scipy.stats import linregress
 
-from shared.cgda.execution import Step
+from shared.cgda.execution import Step, travel
 
 LAB_PAINT_IET_CUMULATIVE_EVALUATIONS = (10, 22.4, 33.6, 44.7, 57.2, 71.2, 86.7, 102.3, 118.5, 138.5, 157, 184.8,
                                         217.2, 265.8, 334.6, 419.7, 539.2)
@@ -44,9 +50,48 @@ class RunFolderError(ValueError):
 
 
 def _write_json(path: Path, data: Any) -> None:
-    tmp = path.with_suffix(path.suffix + ".tmp")
-    tmp.write_text(json.dumps(data, indent=1, allow_nan=False))
-    tmp.replace(path)
+    """Atomic and durable: a unique temporary file beside `path`, flushed to disk, then renamed over it,
+    so a crash leaves the old file or the new one, never a mix (and two writers never share a temp file)."""
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w") as f:
+            f.write(json.dumps(data, indent=1, allow_nan=False))
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def provenance(seed: int) -> dict[str, Any]:
+    """What produced a report: the project's commit (and whether the tree had changes), the versions of
+    the packages it depends on, the app file it ran in (`CGDA_APP`, set by the supervisor) and the seed."""
+    root = Path(__file__).resolve().parents[2]
+
+    def git(*args: str) -> str | None:
+        try:
+            out = subprocess.run(["git", *args], cwd=root, capture_output=True, text=True, timeout=5)
+        except (OSError, subprocess.TimeoutExpired):
+            return None
+        return out.stdout.strip() if out.returncode == 0 else None
+
+    try:
+        requires = metadata.requires("cgda") or []
+    except metadata.PackageNotFoundError:
+        requires = []
+    versions = {"python": platform.python_version()}
+    for req in requires:
+        if "extra ==" in req:
+            continue
+        name = re.split(r"[\s<>=!~;\[]", req, maxsplit=1)[0]
+        try:
+            versions[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            versions[name] = None
+    status = git("status", "--porcelain")
+    return {"commit": git("rev-parse", "HEAD"), "changed_files": None if status is None else bool(status),
+            "packages": versions, "app": os.environ.get("CGDA_APP"), "seed": seed}
 
 
 def _read_json(path: Path) -> Any:
@@ -182,6 +227,29 @@ def features_plot(path: Path, names: Sequence[str], units: Sequence[str], genera
         if k == 0:
             ax.legend(fontsize=7)
     ax.set_xlabel("point")
+    return _save(fig, path)
+
+
+def joints_plot(path: Path, joints: Sequence[int], start: np.ndarray, simulated: np.ndarray,
+                performed: np.ndarray | None) -> Path:
+    """The evolved joints point by point from the start pose, titled with the path's travel (the sum of
+    the largest joint move per point, which sets the time at the velocity limit)."""
+    fig = Figure(figsize=(6.5, 3.5), layout="constrained")
+    ax = fig.add_subplot()
+    x = np.arange(len(simulated) + 1)
+    path_ = np.vstack([start[None], simulated])
+    for k, j in enumerate(joints):
+        line, = ax.plot(x, path_[:, k], "-o", markersize=3, label=f"joint {j}")
+        if performed is not None:
+            ax.plot(x[1:], performed[:, k], "x", color=line.get_color(), markersize=6)
+    title = f"joint path: travel {travel(start, simulated):.0f} deg (simulated winner)"
+    if performed is not None:
+        title += f", {travel(start, performed):.0f} deg performed (x)"
+    ax.set_title(title, fontsize=9)
+    ax.set_xlabel("point (0: start pose)")
+    ax.set_ylabel("joint [deg]")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7)
     return _save(fig, path)
 
 

@@ -8,6 +8,7 @@ do not depend on where the live arm happens to be, and a resumed run sees the sa
 """
 from __future__ import annotations
 
+import hashlib
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -35,6 +36,7 @@ class SimRollouts:
     seconds: float = 0.0
     workers: set[str] = field(default_factory=set)
     last_orders: list[list[int]] = field(default_factory=list)   # squares painted, per trajectory of the last call
+    distinct: set[bytes] = field(default_factory=set)            # digests of every trajectory rolled out
 
     def __post_init__(self) -> None:
         self._pool = RolloutPool(self.node, self.prefix, self.timeout)
@@ -46,6 +48,7 @@ class SimRollouts:
                                  start=np.asarray(self.start, float), substeps=self.substeps)
         reply = self._pool.run(request)
         self.rollouts += len(trajectories)
+        self.distinct.update(hashlib.blake2b(q.tobytes(), digest_size=16).digest() for q in request.points)
         self.seconds += time.perf_counter() - t0
         self.workers.update(reply.workers)
         self.last_orders = reply.order

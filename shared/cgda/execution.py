@@ -21,6 +21,13 @@ rollout service, or any kinematic model), so one optimizer batch is one batch of
 `Execution.steps()` yields one `Step` per decided point (one for `full`), so a planner can
 checkpoint after each and resume with `done=` the steps it has; each point's optimizer is
 seeded from (seed, point), so a resumed run equals an uninterrupted one.
+
+Beyond the thesis (`warm_start`, for `individual` and `iet`): each point's search starts at the
+point decided before it (the `start` pose for the first), and among the candidates within ε of a
+batch the one nearest that point (smallest largest joint move) wins. The next point of a smooth
+feature trajectory is usually near the last, so the search is shorter, and the arm's path is too:
+its `travel` (the sum of the largest joint move per point, which sets the time at the velocity
+limit) is what the planner reports.
 """
 from __future__ import annotations
 
@@ -150,6 +157,13 @@ class _Run:
     progress: Callable[[Progress], None] | None
 
 
+def travel(start: np.ndarray, joints: np.ndarray) -> float:
+    """Σ over consecutive points (from `start`) of the largest joint move (deg): the path's time at
+    the velocity limit, since every joint of a segment moves in step."""
+    path = np.vstack([np.asarray(start, float)[None], np.asarray(joints, float)])
+    return float(np.abs(np.diff(path, axis=0)).max(axis=1).sum()) if len(path) > 1 else 0.0
+
+
 def point_seed(seed: int, point: int) -> int:
     """The optimizer seed of one point: independent of the others, so resuming repeats a run."""
     return int(np.random.SeedSequence([seed, point]).generate_state(1)[0])
@@ -162,7 +176,9 @@ class Execution:
     `bounds` is `[dof, 2]` joint limits in degrees; `optimizer` is a name for `make_optimizer`
     with `optimizer_options` (e.g. `{"pop_size": 30}`); `metric` is "euclidean", "dtw" or a
     `Metric`; `epsilon` is the ε stop on a point's fitness (None: run the optimizer's own
-    stop rules only).
+    stop rules only). `start` is where the trajectory begins (the evolved joints at the start
+    pose; default the middle of the bounds); `warm_start` starts each point's search at the
+    previous point and breaks ties within ε by the joint move (see the module docstring).
     """
     evaluate: Evaluator
     bounds: Any
@@ -171,6 +187,8 @@ class Execution:
     optimizer_options: Mapping[str, Any] = field(default_factory=dict)
     metric: str | Metric = "euclidean"
     epsilon: float | None = None
+    start: Any = None
+    warm_start: bool = False
 
     def __post_init__(self) -> None:
         if self.strategy not in STRATEGIES:
@@ -184,11 +202,18 @@ class Execution:
             self._metric = self.metric
         if self.epsilon is not None and not (np.isfinite(self.epsilon) and self.epsilon >= 0):
             raise ValueError(f"epsilon must be a finite number >= 0, got {self.epsilon}")
-        self._optimizer(self.bounds, 0)                                   # fail early on bad options
+        self.start = self.bounds.mean(axis=1) if self.start is None else np.asarray(self.start, dtype=float)
+        if self.start.shape != (self.dof,) or np.any((self.start < self.bounds[:, 0]) |
+                                                     (self.start > self.bounds[:, 1])):
+            raise ValueError(f"start must be {self.dof} joint values within the bounds, got {self.start.tolist()}")
+        if self.warm_start and self.strategy == "full":
+            raise ValueError("warm_start applies to 'individual' and 'iet', whose points are searched one by one")
+        self._optimizer(self.bounds, 0, None)                             # fail early on bad options
 
-    def _optimizer(self, bounds: np.ndarray, seed: int) -> Optimizer:
+    def _optimizer(self, bounds: np.ndarray, seed: int, x0: np.ndarray | None) -> Optimizer:
         """One point's optimizer: ε as its target unless the options say otherwise."""
-        return make_optimizer(self.optimizer, bounds, seed, **{"target": self.epsilon, **self.optimizer_options})
+        warm = {} if x0 is None else {"x0": x0}
+        return make_optimizer(self.optimizer, bounds, seed, **{"target": self.epsilon, **warm, **self.optimizer_options})
 
     @property
     def dof(self) -> int:
@@ -212,43 +237,54 @@ class Execution:
                 yield self._evolve(run, target, 0, np.tile(self.bounds, (n, 1)),
                                    lambda X: X.reshape(len(X), n, self.dof), self._metric)
             return
-        prefix = np.concatenate([s.joints for s in done]) if done else np.empty((0, self.dof))
-        for i in range(len(prefix), n):
+        decided = [s.joints for s in done]
+        for i in range(sum(len(j) for j in decided), n):
+            previous = decided[-1][-1] if decided else self.start
+            near = previous if self.warm_start else None
             if self.strategy == "individual":
-                step = self._evolve(run, target[i:i + 1], i, self.bounds, lambda X: X[:, None, :], euclidean)
+                step = self._evolve(run, target[i:i + 1], i, self.bounds, lambda X: X[:, None, :], euclidean, near)
             else:
+                prefix = np.concatenate(decided) if decided else np.empty((0, self.dof))
                 step = self._evolve(run, target[:i + 1], i, self.bounds,
                                     lambda X: np.concatenate([np.broadcast_to(prefix, (len(X), *prefix.shape)),
-                                                              X[:, None, :]], axis=1), self._metric)
-                prefix = np.concatenate([prefix, step.joints])
+                                                              X[:, None, :]], axis=1), self._metric, near)
+            decided.append(step.joints)
             yield step
 
     def _evolve(self, run: _Run, generalized: np.ndarray, start: int, bounds: np.ndarray,
-                trajectories: Callable[[np.ndarray], np.ndarray], metric: Metric) -> Step:
+                trajectories: Callable[[np.ndarray], np.ndarray], metric: Metric,
+                near: np.ndarray | None = None) -> Step:
         """Evolves the genes of points [start, start + k) (k = genes / dof): each candidate stands
         for the joint trajectory `trajectories(X)`, whose last k points are the ones evolved and
-        whose features are compared by `metric` with `generalized` (the target over the same points)."""
+        whose features are compared by `metric` with `generalized` (the target over the same points).
+        With `near` (one point, k = 1) the search starts there, and a batch's candidates within ε
+        are ranked by their largest joint move from it instead of by fitness."""
         t0 = time.perf_counter()
-        opt = self._optimizer(bounds, point_seed(run.seed, start))
-        best_f, best_features = np.inf, None
+        opt = self._optimizer(bounds, point_seed(run.seed, start), near)
+        best: tuple[tuple[int, float], float, np.ndarray, np.ndarray] | None = None   # (rank, f, x, features)
         while not opt.stop():
             X = opt.ask()
             Q = trajectories(X)
             F = self._rollout(Q, generalized.shape[1])
             f = metric(F, generalized)
             opt.tell(X, f)
-            i = int(np.argmin(np.where(np.isfinite(f), f, np.inf)))
-            if f[i] < best_f:
-                best_f, best_features = float(f[i]), F[i]
+            f = np.where(np.isfinite(f), f, np.inf)
+            inside = (f < self.epsilon) if near is not None and self.epsilon is not None else np.zeros(len(f), bool)
+            key = np.where(inside, np.abs(X - near).max(axis=1) if near is not None else f, f)
+            i = int(np.lexsort((key, ~inside))[0])             # within ε first, then by move; else by fitness
+            rank = (0 if inside[i] else 1, float(key[i]))
+            if np.isfinite(f[i]) and (best is None or rank < best[0]):
+                best = (rank, float(f[i]), X[i].copy(), F[i])
             if run.progress is not None:
                 run.progress(Progress(start, run.points, opt.generations, run.evaluations + opt.evaluations, opt.best.f))
-        if best_features is None:
+        if best is None:
             raise RuntimeError(f"every rollout for point {start} gave non-finite features or fitness")
         run.evaluations += opt.evaluations
         k = len(bounds) // self.dof
+        _, fitness, x, best_features = best
         features = best_features[-k:]
-        return Step(start=start, joints=opt.best.x.reshape(k, self.dof), features=features,
-                    errors=np.linalg.norm(features - generalized[-k:], axis=1), fitness=opt.best.f,
+        return Step(start=start, joints=x.reshape(k, self.dof), features=features,
+                    errors=np.linalg.norm(features - generalized[-k:], axis=1), fitness=fitness,
                     evaluations=opt.evaluations, generations=opt.generations,
                     seconds=time.perf_counter() - t0, history=np.array(opt.history, dtype=float))
 

@@ -64,6 +64,14 @@ def as_bounds(bounds: Any) -> np.ndarray:
     return b
 
 
+def checked_x0(x0: Any, bounds: np.ndarray) -> np.ndarray:
+    """`x0` as a vector of one value per gene within `bounds` (a warm start)."""
+    x = np.asarray(x0, dtype=float)
+    if x.shape != (bounds.shape[0],) or not np.all((bounds[:, 0] <= x) & (x <= bounds[:, 1])):
+        raise ValueError(f"x0 must be a vector of {bounds.shape[0]} values within the bounds, got {x0!r}")
+    return x
+
+
 def within(bounds: np.ndarray, gene_bounds: Any) -> np.ndarray:
     """`bounds` narrowed to the (lower, upper) `gene_bounds` shared by every gene."""
     g = np.asarray(gene_bounds, dtype=float)
@@ -183,7 +191,8 @@ class SteadyStateGA(Optimizer):
     `batch=1` (the default) is exactly ECF's sequential loop; `batch=None` draws pop/3 disjoint
     tournaments, independent so they can be evaluated in parallel. A generation is `pop_size`
     evaluations. `gene_bounds` (lower, upper), when given, narrows every gene's bounds to it
-    (the lab's genes in [−15, 90]°).
+    (the lab's genes in [−15, 90]°). `x0`, when given, is one individual of the initial
+    population (a warm start; the others stay uniform, so the search is not narrowed).
 
     Crossover (ECF picks one of the enabled operators at random per mating): `arithmetic`
     (child = a·p1 + (1−a)·p2, a ~ U(0, 1)), `blx` (BLX-α, α = `blx_alpha`) or `mixed` (either).
@@ -194,9 +203,10 @@ class SteadyStateGA(Optimizer):
     def __init__(self, bounds: Any, seed: int | None = None, *, pop_size: int = 30,
                  batch: int | None = 1, mutation_prob: float = 0.7, crossover: Crossover = "mixed",
                  mutation: Mutation = "reset", blx_alpha: float = 0.5, gaussian_sigma: float = 0.05,
-                 gene_bounds: tuple[float, float] | None = None, patience: int | None = 10,
+                 gene_bounds: tuple[float, float] | None = None, x0: Any = None, patience: int | None = 10,
                  max_evaluations: int | None = None, target: float | None = None) -> None:
         bounds = as_bounds(bounds) if gene_bounds is None else within(as_bounds(bounds), gene_bounds)
+        self.x0 = None if x0 is None else checked_x0(x0, bounds)
         if patience is None and max_evaluations is None and target is None:
             raise ValueError("the GA needs a stop rule: patience, max_evaluations or target")
         if pop_size < 3:
@@ -223,7 +233,10 @@ class SteadyStateGA(Optimizer):
     def _ask(self) -> np.ndarray:
         lo, hi = self.bounds[:, 0], self.bounds[:, 1]
         if self.population is None:
-            return self.rng.uniform(lo, hi, size=(self.pop_size, self.dim))
+            first = self.rng.uniform(lo, hi, size=(self.pop_size, self.dim))
+            if self.x0 is not None:
+                first[0] = self.x0
+            return first
         tournaments = self.rng.permutation(self.pop_size)[: 3 * self.batch].reshape(self.batch, 3)
         ranked = np.take_along_axis(tournaments, np.argsort(self.fitness[tournaments], axis=1), axis=1)
         self._worst = ranked[:, 2]
@@ -286,8 +299,8 @@ class CMAES(Optimizer):
             raise ValueError(f"restarts must be >= 0, got {restarts}")
         self.rng = np.random.default_rng(seed)
         self.sigma0, self.restarts_left = sigma0, restarts
-        u0 = None if x0 is None else (self._checked_x0(x0, b) - b[:, 0]) / (b[:, 1] - b[:, 0])
-        self.es = self._strategy(b.shape[0], u0, popsize)
+        self._u0 = None if x0 is None else (checked_x0(x0, b) - b[:, 0]) / (b[:, 1] - b[:, 0])
+        self.es = self._strategy(b.shape[0], self._u0, popsize)
         super().__init__(b, generation_size=self.es.popsize, patience=patience,
                          max_evaluations=max_evaluations, target=target)
         self._u: list[np.ndarray] | None = None
@@ -301,13 +314,6 @@ class CMAES(Optimizer):
         if popsize is not None:
             options["popsize"] = popsize
         return cma.CMAEvolutionStrategy(self.rng.uniform(size=dim) if u0 is None else u0, self.sigma0, options)
-
-    @staticmethod
-    def _checked_x0(x0: Any, b: np.ndarray) -> np.ndarray:
-        x = np.asarray(x0, dtype=float)
-        if x.shape != (b.shape[0],) or not np.all((b[:, 0] <= x) & (x <= b[:, 1])):
-            raise ValueError(f"x0 must be a vector of {b.shape[0]} values within the bounds, got {x0!r}")
-        return x
 
     def _ask(self) -> np.ndarray:
         self._u = self.es.ask()
@@ -326,7 +332,7 @@ class CMAES(Optimizer):
         if self.restarts_left == 0:
             return True
         self.restarts_left -= 1
-        self.es = self._strategy(self.dim, None, 2 * self.es.popsize)
+        self.es = self._strategy(self.dim, self._u0, 2 * self.es.popsize)
         self.generation_size = self.es.popsize
         return False
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from shared.cgda.execution import Execution, Progress, Step, dtw, euclidean, point_seed
+from shared.cgda.execution import Execution, Progress, Step, dtw, euclidean, point_seed, travel
 
 pytestmark = pytest.mark.timeout(60)
 
@@ -173,3 +173,48 @@ def test_bad_input_is_named(arm, circle):
         Step.from_dict({**step.to_dict(), "joints": [1.0, 2.0]})
     with pytest.raises(ValueError, match="does not fit a 'full' execution"):
         Execution(arm, arm.limits, strategy="full").run(circle, seed=0, done=[step])
+
+
+def test_a_warm_start_moves_less_on_a_wall(wall):
+    """Beyond the thesis: each point searched from the last one (the wall's home first), ties within ε
+    broken by the joint move. Over 6 seeds the path is shorter than with every point searched from a
+    random start, and every point is still exact. (Whether it also costs fewer evaluations depends on
+    the task: on TEO's PAINT wall it does, `benchmarks/paint_warm_start.py`; on this toy arc it does not.)"""
+    generalized = 100.0 * np.arange(1, 7)[:, None] / 6
+    paths = {False: 0.0, True: 0.0}
+    for seed in range(6):
+        for warm in (False, True):
+            ex = Execution(wall, wall.arm.limits, strategy="iet", epsilon=1.0, start=wall.home, warm_start=warm,
+                           optimizer_options={"max_evaluations": 4000})
+            result = ex.run(generalized, seed=seed)
+            np.testing.assert_allclose(result.features, generalized)
+            paths[warm] += travel(wall.home, result.joints)
+    assert paths[True] < 0.9 * paths[False]
+
+
+def test_within_epsilon_the_candidate_nearest_the_previous_point_wins(arm):
+    """Every candidate of a batch reaches the point (ε is large): the one nearest `start` is kept,
+    not the one of lowest fitness."""
+    target = arm.fk(np.array([[30.0, 40.0, 20.0]]))
+    start = np.array([0.0, 0.0, 0.0])
+    ex = Execution(arm, arm.limits, strategy="individual", epsilon=1e6, start=start, warm_start=True,
+                   optimizer_options={"popsize": 12})
+    seen: list[np.ndarray] = []
+
+    def evaluate(Q: np.ndarray) -> np.ndarray:
+        seen.append(Q[:, 0].copy())
+        return arm(Q)
+
+    ex.evaluate = evaluate
+    step = ex.run(target, seed=0).steps[0]
+    (batch,) = seen
+    moves = np.abs(batch - start).max(axis=1)
+    np.testing.assert_allclose(step.joints[0], batch[np.argmin(moves)])
+    assert np.linalg.norm(arm.fk(batch) - target, axis=1).argmin() != np.argmin(moves)   # fitness would differ
+
+
+def test_warm_start_is_refused_where_it_means_nothing(arm):
+    with pytest.raises(ValueError, match="warm_start applies to 'individual' and 'iet'"):
+        Execution(arm, arm.limits, strategy="full", warm_start=True)
+    with pytest.raises(ValueError, match="start must be 3 joint values within the bounds"):
+        Execution(arm, arm.limits, start=[500.0, 0.0, 0.0])
