@@ -1,8 +1,9 @@
 """One part's control board, as TEO's controlBoard_nws_yarp over its drivers: modes, limits,
-watchdog, the 100 Hz state stream and the joint RPC vocabulary.
+watchdog, the 100 Hz state stream, whole timed trajectories and the joint RPC vocabulary.
 
 Keys: `<prefix>/<part>/state` (JointState every update), `<prefix>/<part>/command` (streamed
-JointCommand), `<prefix>/<part>/rpc` (TEO's joint vocabulary, `help` lists it).
+JointCommand), `<prefix>/<part>/rpc` (TEO's joint vocabulary, `help` lists it),
+`<prefix>/<part>/trajectory` (a JointTrajectory, answered by a TrajectoryResult when it ends).
 
 Limits policy, on every path (RPC, stream, controllers): a position target outside the soft
 limits, a velocity above the joint's max velocity or a torque above its max torque is
@@ -14,6 +15,19 @@ reaches hardware.
 Watchdog: when joints driven by the command stream get no command for `watchdog` seconds
 (100 ms), they hold position: `posd` joints freeze their setpoint, `vel`/`torq` joints switch
 to `posd` at the measured position. RPC commands are one-shot and not watched.
+
+Trajectories: the whole path is checked before anything moves (`trajectory.py`: finite, inside
+the position limits, no segment beyond a joint's max velocity; a refusal names point and joint),
+then this board's own loop samples it every period and sends the positions as `posd` does, so no
+client stream is needed and the watchdog is not involved: the trajectory is its joints' command
+source. Its joints must be in `pos` or `posd`; they run in `posd` meanwhile and get their mode
+back at the end, holding the last point (`pos` joints: as their `pos` target). `set stop`/`set
+stos`, a mode change or any command to one of its joints (RPC, stream, Cartesian) stops it where
+it is; the answer says `stopped` with the last point reached. While the arm cannot follow (the
+hardware's reading is stale, a joint is faulted, or a joint lags its reference by more than
+`lead`: a simulator slower than real time) the trajectory's clock stands still and the joints
+hold, so the arm follows the path instead of cutting corners to catch up; after `grace` it stops. The part's state carries its progress. One trajectory at a time:
+requests are served in turn.
 """
 from __future__ import annotations
 
@@ -23,14 +37,18 @@ import time
 from abc import ABC, abstractmethod
 from collections import deque
 from collections.abc import Sequence
+from dataclasses import dataclass, field
 from typing import Any
 
+import msgspec
 import numpy as np
 
 from modules.controller_manager.backends.base import Backend, BackendError, JointReading
+from modules.controller_manager.trajectory import Plan, Refused
 from shared.bus import Node, RpcError, Vocabulary, join
 from shared.contracts import keys
-from shared.contracts.board import FORCE_IDLE, JointCommand, JointState, Mode
+from shared.contracts.board import (FORCE_IDLE, JointCommand, JointState, JointTrajectory, Mode, TrajectoryProgress,
+                                    TrajectoryResult, TrajectoryStatus)
 
 log = logging.getLogger(__name__)
 
@@ -44,17 +62,46 @@ class Controller(ABC):
         """Feed-forward joint torques (N·m), added to the references of joints in `torq` mode."""
 
 
+@dataclass(eq=False)
+class _Run:
+    """The trajectory being executed: its plan, its start, the modes its joints get back, its end."""
+    request: JointTrajectory
+    plan: Plan
+    modes: list[Mode]
+    t0: float                   # monotonic start, moved on by the time its clock stood still
+    started: float              # wall clock of the start
+    last: float                 # monotonic time of the last period
+    stamp: float = 0.0          # the hardware reading's stamp, and when (monotonic) it last changed:
+    fresh: float = 0.0          # staleness measured on this host's clock, whatever the hardware's
+    waiting_since: float | None = None   # when its clock last began to stand still
+    point: int = -1
+    ended: threading.Event = field(default_factory=threading.Event)
+    result: TrajectoryResult | None = None
+
+    def progress(self, now: float) -> TrajectoryProgress:
+        return TrajectoryProgress(id=self.request.id, point=self.point, points=len(self.plan.times),
+                                  joints=self.plan.joints, elapsed=now - self.t0, started=self.started)
+
+
 class ControlBoard:
-    """Modes, limits, watchdog and streams of one part over one back end."""
+    """Modes, limits, watchdog, trajectories and streams of one part over one back end."""
 
     def __init__(self, node: Node, prefix: str, part: str, backend: Backend, watchdog: float = 0.1,
-                 done_tolerance: float = 0.2) -> None:
+                 done_tolerance: float = 0.2, settle: float = 1.0, grace: float = 2.0, stale: float = 0.05,
+                 lead: float = 3.0) -> None:
+        """`done_tolerance` (deg): a move has arrived; `settle` (s): how long after its last point a
+        trajectory waits for the joints to arrive before it answers completed all the same. A
+        trajectory's clock stands still while the hardware's reading is older than `stale` (s),
+        one of its joints is faulted, or its reference leads a joint by more than `lead` (deg: a
+        simulator running slower than real time; TEO's servo lags ~2 deg at 40 deg/s), so the arm
+        follows the path instead of cutting corners to catch up; after `grace` (s) it stops."""
         self.node, self.part, self.backend = node, part, backend
         self.joints = backend.joints
         self.dof = backend.dof
         self.names = [j.name for j in self.joints]
         self.prefix, self.base_key = prefix, join(prefix, part)   # base_key names the board in messages
-        self.watchdog, self.done_tolerance = watchdog, done_tolerance
+        self.watchdog, self.done_tolerance, self.settle = watchdog, done_tolerance, settle
+        self.grace, self.stale, self.lead = grace, stale, lead
         self.controllers: list[Controller] = []
         self.rejected = 0              # stream commands refused
         self.watchdog_trips = 0
@@ -64,6 +111,7 @@ class ControlBoard:
         self._inbox: deque[tuple[float, JointCommand]] = deque(maxlen=64)
         self._last_update = time.monotonic()
         self._warned: dict[str, float] = {}
+        self._run: _Run | None = None
         self.vocabulary = Vocabulary(status=self.status)
 
     # -- life --------------------------------------------------------------------------------
@@ -81,9 +129,12 @@ class ControlBoard:
                                               depth=16, on_message=self._on_command, latched=False)
         self._fill_vocabulary()
         self.node.serve(keys.part_rpc(self.prefix, self.part), self.vocabulary)
+        self.node.serve_typed(keys.part_trajectory(self.prefix, self.part), JointTrajectory, self.execute)
 
     def close(self) -> None:
         with self._lock:
+            if self._run is not None:
+                self._end(TrajectoryStatus.STOPPED, f"{self.base_key}: the board closed")
             self.backend.close()
 
     def add_controller(self, controller: Controller) -> None:
@@ -102,6 +153,8 @@ class ControlBoard:
                 self.reading = reading = self.backend.read()
                 if self._stream_joints and now - self._last_stream > self.watchdog:
                     self._trip_watchdog(reading)
+                if self._run is not None:
+                    self._advance(now, reading)
                 faulted = reading.faults
                 posd = [j for j in range(self.dof) if self.modes[j] == Mode.POSD and j not in faulted]
                 if posd:
@@ -118,10 +171,13 @@ class ControlBoard:
                     self.backend.write(Mode.TORQ, total[torq], torq)
             except BackendError as exc:
                 self._warn("update", f"{self.base_key}: {exc}")
+                if self._run is not None:
+                    self._end(TrajectoryStatus.STOPPED, f"{self.base_key}: {exc}")
                 return
             self._state.put(JointState(names=self.names, position=reading.position,
-                                           velocity=reading.velocity, torque=reading.torque,
-                                           mode=[m.value for m in self.modes], stamp=reading.stamp))
+                                       velocity=reading.velocity, torque=reading.torque,
+                                       mode=[m.value for m in self.modes], stamp=reading.stamp,
+                                       trajectory=None if self._run is None else self._run.progress(now)))
 
     def _trip_watchdog(self, reading: JointReading) -> None:
         joints = sorted(self._stream_joints)
@@ -134,6 +190,123 @@ class ControlBoard:
         self.watchdog_trips += 1            # counted once the joints hold, so a reader of both sees them agree
         log.warning("%s: command stream silent for > %g s; joints %s hold position",
                     self.base_key, self.watchdog, joints)
+
+    # -- trajectories ---------------------------------------------------------------------------
+    def execute(self, request: JointTrajectory) -> TrajectoryResult:
+        """Serves `<prefix>/<part>/trajectory`: checks and starts `request`, answers when it ends."""
+        with self._lock:
+            try:
+                run = self._start(request)
+            except RpcError as exc:
+                return TrajectoryResult(status=TrajectoryStatus.REFUSED, reason=str(exc), id=request.id,
+                                        position=self.backend.read().position)
+        while not run.ended.wait(0.5):
+            with self._lock:              # a manager whose loop stopped must not hold the request forever
+                if self._run is run and time.monotonic() - run.last > 2.0:
+                    self._end(TrajectoryStatus.STOPPED, f"{self.base_key}: the control loop stopped running it")
+        return run.result
+
+    def _start(self, request: JointTrajectory) -> _Run:
+        """Checks everything, then takes the joints (nothing moves before every check passed)."""
+        where = f"{self.base_key}/trajectory"
+        try:
+            request.validate(where, self.dof)
+        except ValueError as exc:
+            raise RpcError(str(exc)) from None
+        idx = self._joints(request.joints)
+        faulted = self.backend.faults()
+        for j in idx:
+            if j in faulted:
+                raise RpcError(f"{where}: joint {j} ({self.names[j]}) is faulted: {faulted[j]}")
+            if self.modes[j] not in (Mode.POS, Mode.POSD):
+                raise RpcError(f"{where}: joint {j} ({self.names[j]}) is in {self.modes[j].value} mode; "
+                               f"trajectories run joints in pos or posd ('set icmd cmod {j} posd')")
+        here = self.backend.read().position
+        try:
+            plan = Plan(request, idx, here[idx], [self.names[j] for j in idx], self.backend.lower[idx],
+                        self.backend.upper[idx], self.backend.max_velocity[idx], jump=self.done_tolerance)
+        except Refused as exc:
+            raise RpcError(f"{where}: {exc}; nothing moved") from None
+        if self._run is not None:         # the bus serves one request at a time; a caller in this process may not
+            self._end(TrajectoryStatus.STOPPED, f"{self.base_key}: replaced by trajectory {request.id!r}")
+        modes = [self.modes[j] for j in idx]
+        try:
+            for j in idx:
+                if self.modes[j] == Mode.POS:
+                    self._set_mode(j, Mode.POSD)          # holding the measured position
+                else:
+                    self.posd_target[j] = self.posd_setpoint[j] = here[j]
+                    self._stream_joints.discard(j)        # the trajectory is its command source now
+        except BackendError as exc:
+            raise RpcError(f"{where}: {exc}") from None
+        now = time.monotonic()
+        self._run = _Run(request, plan, modes, t0=now, started=time.time(), last=now, fresh=now)
+        return self._run
+
+    def _advance(self, now: float, reading: JointReading) -> None:
+        """One period of the running trajectory: its positions become the joints' posd targets.
+        Its clock stands still (see __init__) while the arm cannot follow; after `grace` it stops."""
+        run = self._run
+        period, run.last = now - run.last, now
+        if reading.stamp != run.stamp:
+            run.stamp, run.fresh = reading.stamp, now
+        joints = run.plan.joints
+        lag = np.abs(self.posd_setpoint[joints] - reading.position[joints])
+        if bad := [j for j in joints if j in reading.faults]:
+            why = f"joint {bad[0]} ({self.names[bad[0]]}) faulted: {reading.faults[bad[0]]}"
+        elif now - run.fresh > self.stale:
+            why = f"no new hardware reading for {now - run.fresh:.2f} s"
+        elif lag.max() > self.lead:
+            j = joints[int(np.argmax(lag))]
+            why = f"joint {j} ({self.names[j]}) lags its reference by {lag.max():.1f} deg (blocked?)"
+        else:
+            why = ""
+        if why:                               # the clock stands still; the joints hold their references
+            run.t0 += period
+            run.waiting_since = run.waiting_since or now
+            if now - run.waiting_since > self.grace:
+                self._end(TrajectoryStatus.STOPPED, f"{self.base_key}: {why} for more than {self.grace:g} s")
+            return
+        run.waiting_since = None
+        elapsed = now - run.t0
+        q, run.point = run.plan.sample(elapsed)
+        self.posd_target[run.plan.joints] = q
+        if elapsed >= run.plan.duration:
+            off = np.abs(reading.position[run.plan.joints] - run.plan.last).max()
+            if off <= self.done_tolerance or elapsed >= run.plan.duration + self.settle:
+                self._end(TrajectoryStatus.COMPLETED)
+
+    def _end(self, status: TrajectoryStatus, reason: str = "") -> None:
+        """Ends the running trajectory: its joints get their modes back and hold (the last point
+        when completed, where they are otherwise); then its request is answered."""
+        run, self._run = self._run, None
+        problems = []
+        for j, mode, last in zip(run.plan.joints, run.modes, run.plan.last):
+            try:
+                if mode == Mode.POS:
+                    self._set_mode(j, Mode.POS)           # holding the measured position, then
+                    if status == TrajectoryStatus.COMPLETED:
+                        self.backend.write(Mode.POS, [last], [j])
+                        self.pos_target[j] = last
+                elif status != TrajectoryStatus.COMPLETED:
+                    self.posd_target[j] = self.posd_setpoint[j]
+            except BackendError as exc:
+                problems.append(f"joint {j} ({self.names[j]}) not given back its {mode.value} mode: {exc}")
+        try:
+            position = self.backend.read().position
+        except BackendError:
+            position = self.reading.position
+        run.result = TrajectoryResult(status=status, reason="; ".join([reason, *problems] if reason else problems),
+                                      point=run.point, position=position, started=run.started,
+                                      duration=time.time() - run.started, id=run.request.id)
+        log.info("%s: trajectory %r %s at point %d/%d%s", self.base_key, run.request.id, status.value, run.point,
+                 len(run.plan.times), f": {run.result.reason}" if run.result.reason else "")
+        run.ended.set()
+
+    def _supersede(self, joints: list[int], why: str) -> None:
+        """Another command to a joint of the running trajectory stops it first."""
+        if self._run is not None and set(joints) & set(self._run.plan.joints):
+            self._end(TrajectoryStatus.STOPPED, f"{self.base_key}: stopped by {why}")
 
     def _warn(self, what: str, text: str) -> None:
         now = time.monotonic()
@@ -173,6 +346,7 @@ class ControlBoard:
         idx = self._joints(joints)
         vals = self._values(values, idx)
         with self._lock:
+            self._supersede(idx, f"a {mode.value} command to joints {idx}")
             for j in idx:
                 if self.modes[j] != mode:
                     raise RpcError(f"{self.base_key}: joint {j} ({self.names[j]}) is in {self.modes[j].value} "
@@ -230,6 +404,7 @@ class ControlBoard:
         except ValueError:
             raise RpcError(f"unknown mode {mode!r}; modes: {', '.join(m.value for m in Mode)}") from None
         with self._lock:
+            self._supersede([j], f"a change of joint {j} to {mode.value} mode")
             try:
                 self._set_mode(j, mode)
             except BackendError as exc:
@@ -245,8 +420,10 @@ class ControlBoard:
     def stop(self, joints: Sequence[int] | None = None) -> None:
         """Hold the measured position on `joints` in whatever position-like mode they are in."""
         with self._lock:
+            idx = self._joints(joints)
+            self._supersede(idx, "stop")
             here = self.backend.read().position
-            for j in self._joints(joints):
+            for j in idx:
                 if self.modes[j] == Mode.POS:
                     self.command(Mode.POS, [float(np.clip(here[j], self.joints[j].lower, self.joints[j].upper))], [j])
                 elif self.modes[j] == Mode.POSD:
@@ -346,6 +523,8 @@ class ControlBoard:
         return "ok"
 
     def status(self) -> dict[str, Any]:
+        run = self._run
         return {"modes": [m.value for m in self.modes], "faults": self.backend.faults(),
                 "rejected": self.rejected, "watchdog_trips": self.watchdog_trips, "backend": self.backend.kind,
+                "trajectory": None if run is None else msgspec.structs.asdict(run.progress(time.monotonic())),
                 "hardware": self.backend.status()}

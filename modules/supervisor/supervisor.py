@@ -128,10 +128,11 @@ class Supervisor:
         bus = replace(self.settings, mode="peer", connect=self.settings.listen, listen=("tcp/127.0.0.1:0",),
                       prefix=spec.prefix or self.app.prefix).to_env()
         own = {k: str(v).lower() if isinstance(v, bool) else str(v) for k, v in spec.env.items()}
+        # CGDA_APP: the run folder's copy of the app file, what ran (reports record it as provenance)
+        run = {"PYTHONUNBUFFERED": "1", "CGDA_APP": str((self.run_dir / "app.yaml").resolve())}
         if spec.host is not None:
-            return {**{k: v for k, v in bus.items() if k not in ("CGDA_CONNECT", "CGDA_LISTEN")},
-                    "PYTHONUNBUFFERED": "1", **own}
-        return {**os.environ, **bus, "PYTHONUNBUFFERED": "1", **own}
+            return {**{k: v for k, v in bus.items() if k not in ("CGDA_CONNECT", "CGDA_LISTEN")}, **run, **own}
+        return {**os.environ, **bus, **run, **own}
 
     # -- the whole run ---------------------------------------------------------------------------
     def run(self) -> int:

@@ -10,6 +10,7 @@ dartpy, OpenCV nor canopen. Modules talk to each other through these only.
 - `tracker`   object features
 - `rollouts`  rollout request / reply and the pool over workers
 - `planner`   the planner's keys, progress, PlannerClient
+- `agent`     a host's agent: its words, ProcessOutput, AgentClient
 """
 from __future__ import annotations
 
@@ -17,7 +18,7 @@ import importlib
 
 import msgspec
 
-INTERFACES = ("board", "cartesian", "sim", "camera", "tracker", "rollouts", "planner")
+INTERFACES = ("board", "cartesian", "sim", "camera", "tracker", "rollouts", "planner", "agent")
 
 
 def schemas() -> dict[str, type[msgspec.Struct]]:

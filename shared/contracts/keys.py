@@ -10,11 +10,12 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from shared.bus.keys import alive_key, join, meta_key
+from shared.bus.keys import alive_key, join, meta_key, validate_chunk
 
 __all__ = ["KeySpec", "TABLE", "alive_key", "meta_key", "module_rpc", "part_state", "part_command", "part_rpc",
-           "cartesian_rpc", "part_speed", "hw_state", "hw_setpoint", "sim_rpc", "scene_state", "camera", "rollout",
-           "rollout_worker", "tracker_features", "tracker_debug", "PLANNER_RPC", "PLANNER_PROGRESS"]
+           "part_trajectory", "cartesian_rpc", "part_speed", "hw_state", "hw_setpoint", "sim_rpc", "scene_state",
+           "camera", "rollout", "rollout_worker", "tracker_features", "tracker_debug", "PLANNER_RPC", "PLANNER_PROGRESS", "agent_rpc",
+           "agent_events"]
 
 
 # -- a module's own -------------------------------------------------------------------------------
@@ -34,6 +35,10 @@ def part_command(prefix: str, part: str) -> str:
 
 def part_rpc(prefix: str, part: str) -> str:
     return join(prefix, part, "rpc")
+
+
+def part_trajectory(prefix: str, part: str) -> str:
+    return join(prefix, part, "trajectory")
 
 
 def cartesian_rpc(prefix: str, part: str) -> str:
@@ -97,6 +102,17 @@ PLANNER_RPC = "cgda/planner/rpc"
 PLANNER_PROGRESS = "cgda/planner/progress"
 
 
+# -- host agents (the supervisor's processes on other hosts) --------------------------------------
+def agent_rpc(host: str) -> str:
+    """`agent/<host>/rpc`: the words of the agent that starts processes on `host`."""
+    return join("agent", validate_chunk(host, "host name"), "rpc")
+
+
+def agent_events(host: str) -> str:
+    """`agent/<host>/events`: output lines and exits of the processes that agent started."""
+    return join("agent", validate_chunk(host, "host name"), "events")
+
+
 @dataclass(frozen=True)
 class KeySpec:
     """One row of the key table: the key's pattern, how it is used, what it carries, who serves it."""
@@ -114,6 +130,8 @@ TABLE: tuple[KeySpec, ...] = (
             "streamed references (mode + values); a watchdog holds position when it stops"),
     KeySpec("<prefix>/<part>/rpc", "queryable", "cgda.RpcRequest → cgda.RpcReply", "controller_manager",
             "joint vocabulary: get encs, set pos J V, set icmd cmod J MODE, …"),
+    KeySpec("<prefix>/<part>/trajectory", "queryable", "cgda.JointTrajectory → cgda.TrajectoryResult",
+            "controller_manager", "a whole timed joint trajectory run in the board's loop; answered when it ends"),
     KeySpec("<prefix>/<part>/CartesianControl/rpc", "queryable", "cgda.RpcRequest → cgda.RpcReply",
             "controller_manager", "Cartesian vocabulary: stat, inv, movj, relj, movl, movv, stop, wait, …"),
     KeySpec("<prefix>/hw/<part>/state", "pub", "cgda.JointState", "dart_sim",
@@ -139,6 +157,10 @@ TABLE: tuple[KeySpec, ...] = (
             "a job's point, generation, evaluations, best fitness"),
     KeySpec("<prefix>/<part>/speed", "pub, 100 Hz", "cgda.JointSpeed", "joint_monitor (the example module)",
             "each joint's |velocity| (deg/s) and the highest since the start"),
+    KeySpec("agent/<host>/rpc", "queryable", "cgda.RpcRequest → cgda.RpcReply", "cgda agent",
+            "start, stop, list processes on that host and read their logs: spawn, stop, ps, logs"),
+    KeySpec("agent/<host>/events", "pub", "cgda.ProcessOutput", "cgda agent",
+            "output lines and exits of the processes the host's agent started, in order"),
     KeySpec("<name>/rpc", "queryable", "cgda.RpcRequest → cgda.RpcReply", "every module",
             "help, status, quit and the module's own words (supervisor/rpc: ps, restart, stop, …)"),
     KeySpec("@alive/<name>", "liveliness", "—", "every module", "presence, for cgda ls and readiness"),

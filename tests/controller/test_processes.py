@@ -1,12 +1,18 @@
 """The controller manager as a process: on the dart_sim process, and on in-process emulated CAN
-drives; a console in yet another process drives the arm and reads its encoders."""
+drives; a console in yet another process drives the arm and reads its encoders, and the planner's
+Performer sends it a whole trajectory."""
 from __future__ import annotations
 
 import subprocess
 import sys
+import threading
 
+import numpy as np
 import pytest
 
+from modules.cgda_planner.features import FeatureMap
+from modules.cgda_planner.performance import PerformanceError, Performer
+from shared.robot import load_robot
 from tests.support import ROOT, Bus, wait_until
 
 pytestmark = pytest.mark.timeout(90)
@@ -33,6 +39,23 @@ def test_remote_console_drives_the_simulated_arm(bus: Bus) -> None:
     assert client.call("get", "encs")[3] == pytest.approx(25.0, abs=0.3)
     refused = console(bus, "teoSim/leftArm", "set pos 0 200")
     assert refused.returncode == 1 and "outside" in refused.stdout + refused.stderr
+    # the same processes perform a planner's winner as one trajectory (no command stream), and a
+    # cancelled performance stops the arm where it is
+    arm = load_robot("teo").part("leftArm")
+    performer = Performer(bus.node("planner"), "leftArm", [0, 3], arm.lower, arm.upper,
+                          np.array([j.max_velocity for j in arm.joints]), FeatureMap(["X", "Y", "Z"]),
+                          segment=0.3, hold=0.5)
+    winner = np.array([[10.0, 10.0], [20.0, 25.0]])
+    done = performer.perform(np.zeros(6), winner, threading.Event())
+    np.testing.assert_allclose(done.joints[:, [0, 3]], winner, atol=0.25)
+    assert done.measured.shape == (2, 3) and done.camera is None            # --no-camera: no tracker
+    cancel = threading.Event()
+    threading.Timer(0.6, cancel.set).start()
+    with pytest.raises(PerformanceError, match="cancelled"):
+        performer.perform(np.zeros(6), winner, cancel)
+    status = client.call("status")
+    assert status["trajectory"] is None and status["watchdog_trips"] == 0
+    assert client.call("get", "encs")[3] < 20.0
 
 
 def test_controller_manager_on_emulated_can_drives(bus: Bus) -> None:
