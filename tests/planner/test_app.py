@@ -1,8 +1,8 @@
 """The PAINT and CLEAN apps end to end, reduced: `cgda run` starts the simulator (with its camera),
 the camera tracker, rollout workers, the controller manager and the planner; the planner writes and
-learns demonstrations, evolves, streams the winner to the dynamic simulation while the tracker
-measures the features on the rendered images, and writes the report; the app's exit code is the
-planner's."""
+learns demonstrations, evolves, sends the winner as one trajectory to the controller manager, which
+runs it on the dynamic simulation while the tracker measures the features on the rendered images, and
+writes the report; the app's exit code is the planner's."""
 from __future__ import annotations
 
 import json
@@ -17,6 +17,7 @@ import pytest
 from ruamel.yaml import YAML
 
 from shared.bus import free_endpoint
+from shared.cgda.execution import travel
 from tests.support import ROOT
 
 pytestmark = pytest.mark.timeout(120)
@@ -44,7 +45,7 @@ def run_app(tmp_path: Path, app: Path, action: str) -> tuple[dict[str, Any], Pat
     assert proc.returncode == 0, out[-4000:]
     (summary_file,) = (tmp_path / "runs").glob(f"{action}-*/summary.json")
     assert f"report in {summary_file.parent}" in out                  # where the report is, said on the console
-    for png in ("features.png", "fitness.png", "time_per_point.png"):
+    for png in ("features.png", "fitness.png", "time_per_point.png", "joints.png"):
         assert (summary_file.parent / png).stat().st_size > 1000
     return json.loads(summary_file.read_text()), summary_file.parent
 
@@ -74,6 +75,19 @@ def test_paint_app_paints_the_demonstrated_squares_in_order_seen_by_the_camera(t
     assert (tmp_path / "runs" / "demonstrations-paint" / "paint-06.csv").exists()
     camera, performed = camera_and_performed(summary)
     assert summary["features"] == ["painted", "painted_Y", "painted_Z"]
+    # the path's travel, the evaluations as counted, and what produced the report
+    assert summary["travel"]["simulated"] == pytest.approx(travel(np.zeros(3), winner))
+    assert summary["travel"]["performed"] == pytest.approx(travel(np.zeros(6), performed_joints))
+    counts = summary["accounting"]
+    assert counts["evaluations_asked"] == counts["evaluations_asked_this_run"] == summary["evaluations"]
+    assert counts["rollouts_this_run"] == summary["evaluations"] + 1          # + the whole winner once
+    assert 0 < counts["distinct_trajectories_this_run"] <= counts["rollouts_this_run"]
+    assert all(counts["seconds"][phase] > 0 for phase in ("planner_start", "evolution", "performing", "report"))
+    provenance = summary["provenance"]
+    assert provenance["seed"] == 0 and provenance["app"] == str((tmp_path / "app" / "app.yaml").resolve())
+    assert len(provenance["commit"]) == 40 and provenance["packages"]["numpy"] == np.__version__
+    # nothing streamed: the controller's watchdog never fired during the performance
+    assert "command stream silent" not in (tmp_path / "app" / "logs" / "control.log").read_text()
     # the arm in front of the wall hides part of it: % painted within one square's share (6.25 points),
     # the painted region's centroid within 40 mm at most points (where the arm splits the region,
     # the tracker measures its largest part)

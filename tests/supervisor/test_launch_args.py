@@ -69,10 +69,10 @@ def test_a_parameter_is_replaced_else_a_set_entry_else_added() -> None:
     params = planner_parameters(tree)
     assert params["runs"] == "/tmp/r" and params["max-evaluations"] == 200 and "exit" not in params
     assert params["set"] == ["strategy=iet", "optimizer=cmaes", "arm=rightArm", "joints=[0,1,3]", "seed=3",
-                             "epsilon=6", 'options={"restarts": 2}']
+                             "epsilon=6", "warm_start=true", 'options={"restarts": 2}']
     app = check_app(tree, PAINT)
     argv = app.module("planner").argv()
-    assert argv[argv.index("--set") + 1:][:7] == params["set"] and argv[-2:] == ["--max-evaluations", "200"]
+    assert argv[argv.index("--set") + 1:][:8] == params["set"] and argv[-2:] == ["--max-evaluations", "200"]
 
 
 def test_an_unknown_module_or_literal_parameters_are_named_with_the_modules() -> None:
