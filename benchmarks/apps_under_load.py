@@ -17,6 +17,7 @@ import argparse
 import json
 import multiprocessing
 import os
+import signal
 import subprocess
 import sys
 import tempfile
@@ -35,6 +36,7 @@ WATCHDOG = "command stream silent"
 
 
 def spin() -> None:
+    signal.signal(signal.SIGINT, signal.SIG_DFL)        # ended by pid: quietly, no traceback
     while True:
         pass
 
