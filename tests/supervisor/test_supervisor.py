@@ -66,12 +66,14 @@ def test_a_slow_module_times_out_on_presence(supervise, counter) -> None:
     run = supervise(f"""
 modules:
   - id: slow
-    command: {counter('slow', '--configure-delay', '5')}
-    ready: {{timeout: 0.5}}
+    command: {counter('slow', '--configure-delay', '10')}
+    ready: {{timeout: 3}}
     stop_timeout: 0.3
 """)
+    # 3 s: past its imports even on a loaded machine, so the stop finds it configuring (a SIGINT
+    # during the imports would end it at once, with -2)
     assert run.wait_exit() == 1
-    assert "slow not ready within 0.5 s: still waiting for presence @alive/slow" in run.output
+    assert "slow not ready within 3 s: still waiting for presence @alive/slow" in run.output
     assert "stopped slow (exit code -9)" in run.output      # deaf to SIGINT/SIGTERM while configuring
 
 
