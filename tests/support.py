@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import itertools
 import os
+import signal
 import subprocess
 import sys
 import threading
@@ -91,3 +92,14 @@ def wait_until(predicate, timeout: float, step: float = 0.01) -> bool:
             return True
         time.sleep(step)
     return bool(predicate())
+
+
+def interrupt(proc: subprocess.Popen, timeout: float) -> None:
+    """Ends a process we started as Ctrl-C would (it cleans up), by SIGKILL if it outlives `timeout`."""
+    if proc.poll() is None:
+        proc.send_signal(signal.SIGINT)
+        try:
+            proc.wait(timeout)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()

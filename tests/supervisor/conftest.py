@@ -2,7 +2,6 @@
 the fly, real supervisor processes (ended at teardown) and a client session on their router."""
 from __future__ import annotations
 
-import signal
 import subprocess
 import sys
 import threading
@@ -14,6 +13,7 @@ from typing import Callable, Iterator
 import pytest
 
 from shared.bus import BusSettings, Node, free_endpoint
+from tests.support import interrupt
 
 ROOT = Path(__file__).resolve().parents[2]
 COUNTER = Path(__file__).resolve().parent / "counter.py"
@@ -97,13 +97,7 @@ class SupervisorProcess:
         return self.proc.wait(timeout)
 
     def end(self) -> None:
-        if self.proc.poll() is None:
-            self.proc.send_signal(signal.SIGINT)
-            try:
-                self.proc.wait(15)
-            except subprocess.TimeoutExpired:
-                self.proc.kill()
-                self.proc.wait()
+        interrupt(self.proc, 15)
 
 
 @pytest.fixture

@@ -23,7 +23,7 @@ from shared.bus import RpcError, free_endpoint
 from shared.contracts.agent import AgentClient
 from shared.contracts.rollouts import RolloutPool, RolloutRequest
 from tests.supervisor.conftest import COUNTER, ROOT, Bus
-from tests.support import wait_until
+from tests.support import interrupt, wait_until
 
 pytestmark = pytest.mark.timeout(40)
 WORKERS = ["teoSim/rollout/w0", "teoSim/rollout/w1"]
@@ -45,13 +45,7 @@ class AgentProcess:
                                      stderr=subprocess.DEVNULL)
 
     def end(self) -> None:
-        if self.proc.poll() is None:
-            self.proc.send_signal(signal.SIGINT)
-            try:
-                self.proc.wait(10)
-            except subprocess.TimeoutExpired:
-                self.proc.kill()
-                self.proc.wait()
+        interrupt(self.proc, 10)
 
 
 @pytest.fixture
