@@ -21,6 +21,7 @@ import argparse
 import os
 import subprocess
 import sys
+import tempfile
 import time
 import uuid
 from pathlib import Path
@@ -62,10 +63,11 @@ class Hosts:
         self.node = Node("bench", BusSettings(connect=(self.endpoint,), namespace=self.namespace))
         self.presence = self.node.watch_presence()
         self.near: list[subprocess.Popen[bytes]] = []
+        self.logs = tempfile.TemporaryDirectory(prefix="rollout-hosts-")   # the agent's, removed in close()
         self.procs: dict[str, psutil.Process] = {}      # worker name → process, for its CPU time
         self.agent = subprocess.Popen([sys.executable, "-m", "modules.supervisor.agent", "--host", "far", "--listen",
                                        free_endpoint(), "--connect", self.endpoint, "--namespace", self.namespace,
-                                       "--log-dir", f"/tmp/{self.namespace}"], cwd=ROOT, stdout=subprocess.DEVNULL,
+                                       "--log-dir", self.logs.name], cwd=ROOT, stdout=subprocess.DEVNULL,
                                       stderr=subprocess.DEVNULL)
         self.far = AgentClient(self.node, "far", timeout=10.0)
         if not self.far.wait(30):
@@ -96,6 +98,7 @@ class Hosts:
             p.wait()
         self.node.close()
         self.router.close()
+        self.logs.cleanup()
 
 
 def cpu(procs: list[psutil.Process]) -> float:

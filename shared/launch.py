@@ -36,8 +36,13 @@ def parse_overrides(args: Sequence[str], error: type[YamlFileError] = YamlFileEr
             continue
         try:
             value = YAML(typ="safe").load(text)
+            json.dumps(value)               # what an app file holds: no dates, sets or other YAML types
         except YAMLError as exc:
             problems.append(f"command line: {arg!r}: VALUE is not YAML: {getattr(exc, 'problem', None) or exc}")
+            continue
+        except TypeError:
+            problems.append(f"command line: {arg!r}: VALUE is a {type(value).__name__}; give a number, string, "
+                            f"boolean, list or mapping (quote it to keep it a string)")
             continue
         out.setdefault(module_id, {})[name] = value
     if problems:

@@ -14,7 +14,7 @@ from typing import Any, Literal
 
 import numpy as np
 import psutil
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, ValidationInfo, field_validator
 
 from shared.scene import WallSpec
 from shared.bus import Node
@@ -92,11 +92,12 @@ class ExecuteRequest(BaseModel):
             where = ".".join(str(x) for x in first["loc"])
             raise RequestError(f"execute: --{where}: {first['msg']} (got {first.get('input')!r})") from None
 
-    @model_validator(mode="after")
-    def _warm_start_per_point(self) -> ExecuteRequest:
-        if self.warm_start and self.strategy == "full":
+    @field_validator("warm_start")
+    @classmethod
+    def _warm_start_per_point(cls, v: bool, info: ValidationInfo) -> bool:
+        if v and info.data.get("strategy") == "full":
             raise ValueError("warm_start searches point by point: use it with strategy individual or iet")
-        return self
+        return v
 
     def check_against(self, part: Part) -> None:
         bad = [j for j in self.joints if not 0 <= j < part.dof]
@@ -202,21 +203,25 @@ class Job:
                             performance_error)
         summary["travel"] = {"simulated": travel(start[list(r.joints)], result.joints)}
         if performance is not None:
-            summary["travel"]["performed"] = travel(start, performance.joints)
-        plot(self.folder.path, self.model, target, result, simulated, performance, summary["time_per_point"],
-             start[list(r.joints)], r.joints)
+            summary["travel"]["performed"] = travel(start[list(r.joints)], performance.joints[:, list(r.joints)])
         summary["accounting"] = {
             "evaluations_asked": result.evaluations,
             "evaluations_asked_this_run": asked,
             "rollouts_this_run": evaluate.rollouts,
             "distinct_trajectories_this_run": len(evaluate.distinct),
-            "seconds": {"planner_start": t_started - psutil.Process().create_time(), "evolution": evolution_s,
-                        "performing": performing_s, "report": time.perf_counter() - t_perform - performing_s},
+            "seconds": {"process_start_to_job": t_started - psutil.Process().create_time(),
+                        "evolution": evolution_s, "performing": performing_s},
             "note": ("evaluations_asked: what the optimizers asked for over every point, resumed ones included; "
                      "the _this_run counts are this process's rollouts (the extra one simulates the whole "
-                     "winner) and how many of them were distinct joint trajectories"),
+                     "winner) and how many of them were distinct joint trajectories; process_start_to_job "
+                     "includes imports and, with spawn: early, the wait for the module's needs"),
         }
         summary["provenance"] = report.provenance(r.seed)
+        self.folder.write_summary(summary)          # first: a failing plot loses no figure
+        t_plot = time.perf_counter()
+        plot(self.folder.path, self.model, target, result, simulated, performance, summary["time_per_point"],
+             start[list(r.joints)], r.joints)
+        summary["accounting"]["seconds"]["plots"] = time.perf_counter() - t_plot
         self.folder.write_summary(summary)
         if performance_error is not None:
             self._set(state="failed", exit_code=EXIT_FAILED, text=f"{performance_error}; the evolution's report is "

@@ -119,6 +119,7 @@ class Performer:
         poses = self.expand(start, trajectory)
         pool = ThreadPoolExecutor(1, thread_name_prefix=f"perform:{self.part}")
         running: Future[TrajectoryResult] | None = None
+        finished = False                 # the board answered the trajectory completed or stopped
         try:
             sim.reset()
             here = self._fresh(states, time.time())
@@ -138,6 +139,7 @@ class Performer:
                         scenes.keep(sim.scene())
                         asked = due
             result = running.result()
+            finished = True
             if not result.completed:
                 raise PerformanceError(f"{self.prefix}/{self.part}: the trajectory was {result.status.value} at "
                                        f"point {result.point}: {result.reason}")
@@ -157,8 +159,10 @@ class Performer:
         except RpcError as exc:
             raise PerformanceError(f"performing on {self.prefix}/{self.part}: {exc}") from None
         finally:
-            if running is not None and not running.done():
-                board.call("set", "stos")         # cancelled or failed: the arm stops where it is
+            if running is not None and not finished:
+                # cancelled, failed, or the wait for the answer timed out while the board runs on:
+                # the arm stops where it is
+                board.call("set", "stos")
             pool.shutdown(wait=True)
             states.close()
             scenes.close()

@@ -58,6 +58,9 @@ def _write_json(path: Path, data: Any) -> None:
             f.write(json.dumps(data, indent=1, allow_nan=False))
             f.flush()
             os.fsync(f.fileno())
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)                 # mkstemp's 0600 would hide reports from others
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)

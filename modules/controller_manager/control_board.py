@@ -197,9 +197,13 @@ class ControlBoard:
         with self._lock:
             try:
                 run = self._start(request)
-            except RpcError as exc:
+            except (RpcError, BackendError) as exc:      # the hardware may be what refuses (lost, faulted)
+                try:
+                    here = self.backend.read().position
+                except BackendError:
+                    here = np.zeros(0)                   # no reading to give: none rather than a stale one
                 return TrajectoryResult(status=TrajectoryStatus.REFUSED, reason=str(exc), id=request.id,
-                                        position=self.backend.read().position)
+                                        position=here)
         while not run.ended.wait(0.5):
             with self._lock:              # a manager whose loop stopped must not hold the request forever
                 if self._run is run and time.monotonic() - run.last > 2.0:
@@ -230,14 +234,21 @@ class ControlBoard:
         if self._run is not None:         # the bus serves one request at a time; a caller in this process may not
             self._end(TrajectoryStatus.STOPPED, f"{self.base_key}: replaced by trajectory {request.id!r}")
         modes = [self.modes[j] for j in idx]
+        switched: list[int] = []
         try:
             for j in idx:
                 if self.modes[j] == Mode.POS:
                     self._set_mode(j, Mode.POSD)          # holding the measured position
+                    switched.append(j)
                 else:
                     self.posd_target[j] = self.posd_setpoint[j] = here[j]
                     self._stream_joints.discard(j)        # the trajectory is its command source now
         except BackendError as exc:
+            for j in switched:                            # refused: the joints as they were
+                try:
+                    self._set_mode(j, Mode.POS)
+                except BackendError:
+                    pass                                  # the hardware refuses this too; its fault shows in status
             raise RpcError(f"{where}: {exc}") from None
         now = time.monotonic()
         self._run = _Run(request, plan, modes, t0=now, started=time.time(), last=now, fresh=now)
@@ -256,7 +267,7 @@ class ControlBoard:
             why = f"joint {bad[0]} ({self.names[bad[0]]}) faulted: {reading.faults[bad[0]]}"
         elif now - run.fresh > self.stale:
             why = f"no new hardware reading for {now - run.fresh:.2f} s"
-        elif lag.max() > self.lead:
+        elif not lag.max() <= self.lead:             # NaN in a reading counts as lagging
             j = joints[int(np.argmax(lag))]
             why = f"joint {j} ({self.names[j]}) lags its reference by {lag.max():.1f} deg (blocked?)"
         else:

@@ -1,8 +1,8 @@
 """A whole timed joint trajectory as the control board runs it: checked once before anything moves,
 then sampled every control period.
 
-The path starts where the joints are when the request arrives (at rest) and passes `positions[i]`
-at `times[i]`. Between points it is linear in joint space, or, when the request gives velocities,
+The path starts where the joints are when the request arrives, taken at rest (velocity 0, unless a
+first point at 0 s gives its own velocities), and passes `positions[i]` at `times[i]`. Between points it is linear in joint space, or, when the request gives velocities,
 a cubic Hermite segment matching positions and velocities at both ends (C¹, so no velocity jump
 at a point). Checks are exact, segment by segment: every point inside the soft limits, and for
 Hermite segments the overshoot between points too (the extremes of a cubic); every segment's peak

@@ -4,8 +4,9 @@ It holds a Zenoh router (`--listen`, loopback by default) linked to the supervis
 and starts, watches and stops processes for whoever asks on `agent/<host>/rpc`
 (shared/contracts/agent.py): each runs in its own process group, connected to this router, with
 its output kept in `<log-dir>/<id>.log` and streamed on `agent/<host>/events` with its exit. The
-processes die with the agent (SIGKILL on its death, via `setpriv --pdeathsig`), and a stopped
-agent stops them first, so nothing it started outlives it.
+processes die with the agent (SIGKILL on its death, via util-linux's `setpriv --pdeathsig`; on a
+host without it only a clean stop ends them, and the agent warns at start), and a stopped agent
+stops them first.
 
     cgda agent --host pc2 --connect tcp/192.168.1.10:7447 --namespace exp1
     python -m modules.supervisor.agent --host pc2 ...      # the same
@@ -100,6 +101,8 @@ class Agent(Module):
         if any(e.endswith(":0") for e in listen):
             raise ValueError(f"--listen {','.join(listen)}: the processes started here need a known port")
         self.host = args.host
+        if not _DIE_WITH_AGENT:
+            self.log.warning("no setpriv on this host: what this agent starts outlives it if it is killed")
         self.log_dir: Path = args.log_dir or Path("runs") / agent_name(self.host)
         self.bus_env = {"CGDA_CONNECT": ",".join(listen), "CGDA_LISTEN": "tcp/127.0.0.1:0"}
         self.procs: dict[str, ManagedProcess] = {}

@@ -42,6 +42,10 @@ class AgentLink:
         self._token_sub = node.session.liveliness().declare_subscriber(
             alive_key(agent_name(host)), self._on_presence, history=True)
 
+    def close(self) -> None:
+        """Undeclares the presence subscriber (a callback subscriber left declared can hang the session's close)."""
+        self._token_sub.undeclare()
+
     def wait(self) -> None:
         """Returns once the agent answers; raises NoAnswer saying how to start it otherwise.
 

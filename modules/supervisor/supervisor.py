@@ -177,6 +177,8 @@ class Supervisor:
             return self._serve()
         finally:
             self._stop_all()
+            for link in self._agents.values():
+                link.close()
             self.node.close()
             self._sweep()
 
@@ -282,10 +284,12 @@ class Supervisor:
             if kind == "exit" and (code := self._handle_exit(arg)) is not None:
                 return code
             if kind == "restart":
-                self._restart(self.children[arg], reason="on request")
+                if (code := self._restart(self.children[arg], reason="on request")) is not None:
+                    return code
             for child in self.children.values():
                 if child.restart_at is not None and child.restart_at <= time.monotonic():
-                    self._restart(child, reason=f"after {child.delay:.2g} s backoff")
+                    if (code := self._restart(child, reason=f"after {child.delay:.2g} s backoff")) is not None:
+                        return code
 
     def _handle_exit(self, proc: ManagedProcess) -> int | None:
         """Applies the restart policy to an exit; returns the app's exit code when the app ends."""
@@ -306,6 +310,11 @@ class Supervisor:
         child.state = "exited" if code == 0 else "failed"
         gave_up = f" after {child.restarts} restarts" if wants else ""
         self.log.log(logging.INFO if code == 0 else logging.ERROR, "%s exited with code %d%s", spec.id, code, gave_up)
+        return self._app_end(child, code)
+
+    def _app_end(self, child: Child, code: int) -> int | None:
+        """After `child` ended for good: the app's exit code when that ends the app, else None."""
+        spec = child.spec
         if spec.id == self.app.main:
             self.log.info("main module %s ended: stopping the app with its exit code %d", spec.id, code)
             return code
@@ -314,7 +323,9 @@ class Supervisor:
             return 0 if all(c.last_exit == 0 for c in self.children.values()) else 1
         return None
 
-    def _restart(self, child: Child, reason: str) -> None:
+    def _restart(self, child: Child, reason: str) -> int | None:
+        """Stops and starts `child`; when it cannot start again (e.g. its host's agent is gone), it
+        failed for good, and the app's exit code is returned if that ends the app."""
         if child.proc is not None and child.proc.running:
             child.state = "stopping"
             child.proc.stop(child.spec.stop_timeout)
@@ -325,6 +336,8 @@ class Supervisor:
         except StartError as exc:
             child.state, child.restart_at = "failed", None
             self.log.error("%s", exc)
+            return self._app_end(child, 1)
+        return None
 
     # -- RPC -----------------------------------------------------------------------------------------
     def _vocabulary(self) -> Vocabulary:

@@ -203,8 +203,8 @@ class Execution:
         if self.epsilon is not None and not (np.isfinite(self.epsilon) and self.epsilon >= 0):
             raise ValueError(f"epsilon must be a finite number >= 0, got {self.epsilon}")
         self.start = self.bounds.mean(axis=1) if self.start is None else np.asarray(self.start, dtype=float)
-        if self.start.shape != (self.dof,) or np.any((self.start < self.bounds[:, 0]) |
-                                                     (self.start > self.bounds[:, 1])):
+        if self.start.shape != (self.dof,) or not np.all((self.start >= self.bounds[:, 0]) &
+                                                         (self.start <= self.bounds[:, 1])):      # NaN fails
             raise ValueError(f"start must be {self.dof} joint values within the bounds, got {self.start.tolist()}")
         if self.warm_start and self.strategy == "full":
             raise ValueError("warm_start applies to 'individual' and 'iet', whose points are searched one by one")

@@ -99,6 +99,8 @@ class JointTrajectory(msgspec.Struct, kw_only=True):
         times = np.asarray(self.times)
         if times.ndim != 1 or not 1 <= len(times) <= MAX_TRAJECTORY_POINTS:
             raise ValueError(f"{where}: times must be 1 to {MAX_TRAJECTORY_POINTS} numbers, got shape {times.shape}")
+        if self.joints is not None and not self.joints:
+            raise ValueError(f"{where}: joints is an empty list; give the joints to move, or none for all")
         width = len(self.joints) if self.joints is not None else dof
         for name in ("positions", "velocities"):
             values = getattr(self, name)

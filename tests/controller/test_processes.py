@@ -49,10 +49,17 @@ def test_remote_console_drives_the_simulated_arm(bus: Bus) -> None:
     done = performer.perform(np.zeros(6), winner, threading.Event())
     np.testing.assert_allclose(done.joints[:, [0, 3]], winner, atol=0.25)
     assert done.measured.shape == (2, 3) and done.camera is None            # --no-camera: no tracker
-    cancel = threading.Event()
-    threading.Timer(0.6, cancel.set).start()
+    cancel, running = threading.Event(), threading.Event()
+
+    def cancel_once_it_runs() -> None:           # the premise: a trajectory was running when cancelled
+        if wait_until(lambda: client.call("status")["trajectory"] is not None, 20.0, step=0.05):
+            running.set()
+        cancel.set()
+
+    threading.Thread(target=cancel_once_it_runs, daemon=True).start()
     with pytest.raises(PerformanceError, match="cancelled"):
         performer.perform(np.zeros(6), winner, cancel)
+    assert running.is_set()
     status = client.call("status")
     assert status["trajectory"] is None and status["watchdog_trips"] == 0
     assert client.call("get", "encs")[3] < 20.0

@@ -178,7 +178,7 @@ def test_movl_follows_a_line_and_movv_stops(rig: Rig) -> None:
     assert fk(ARM, rig.hw.positions())[2, 3] == pytest.approx(z, abs=0.002)   # it holds
 
 
-# -- whole timed trajectories (issue #15): run in the board's loop, no client stream ------------------
+# -- whole timed trajectories: run in the board's loop, no client stream ---------------------------------
 def _execute_in_background(client: BoardClient, trajectory: JointTrajectory) -> Future[TrajectoryResult]:
     """The request blocks until the trajectory ends: the test acts on the board meanwhile."""
     pool = ThreadPoolExecutor(1)

@@ -68,3 +68,10 @@ def test_cui_reading_to_joint_degrees_and_error_register_names() -> None:
         ipos.cui_degrees(float("nan"), False)
     assert ipos.bit_names(ipos.MER_BITS, ipos.MER_OVER_CURRENT | 1) == ["CAN error", "over current"]
     assert ipos.bit_names(ipos.DER_BITS, 1 << 12) == ["bit 12"]
+
+
+def test_a_trajectory_for_no_joints_is_refused_naming_the_field() -> None:
+    from shared.contracts.board import JointTrajectory
+    empty = JointTrajectory(times=np.array([0.5]), positions=np.zeros((1, 0)), joints=[])
+    with pytest.raises(ValueError, match="joints is an empty list"):
+        empty.validate("teoSim/leftArm/trajectory", dof=6)

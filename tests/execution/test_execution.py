@@ -179,7 +179,7 @@ def test_a_warm_start_moves_less_on_a_wall(wall):
     """Beyond the thesis: each point searched from the last one (the wall's home first), ties within ε
     broken by the joint move. Over 6 seeds the path is shorter than with every point searched from a
     random start, and every point is still exact. (Whether it also costs fewer evaluations depends on
-    the task: on TEO's PAINT wall it does, `benchmarks/paint_warm_start.py`; on this toy arc it does not.)"""
+    the task: on TEO's PAINT wall it does, `benchmarks/warm_start.py`; on this toy arc it does not.)"""
     generalized = 100.0 * np.arange(1, 7)[:, None] / 6
     paths = {False: 0.0, True: 0.0}
     for seed in range(6):

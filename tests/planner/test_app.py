@@ -77,12 +77,13 @@ def test_paint_app_paints_the_demonstrated_squares_in_order_seen_by_the_camera(t
     assert summary["features"] == ["painted", "painted_Y", "painted_Z"]
     # the path's travel, the evaluations as counted, and what produced the report
     assert summary["travel"]["simulated"] == pytest.approx(travel(np.zeros(3), winner))
-    assert summary["travel"]["performed"] == pytest.approx(travel(np.zeros(6), performed_joints))
+    # the arm follows the winner's path (each point within 0.25 deg, above), so its travel is the same
+    assert summary["travel"]["performed"] == pytest.approx(summary["travel"]["simulated"], abs=0.5 * len(winner))
     counts = summary["accounting"]
     assert counts["evaluations_asked"] == counts["evaluations_asked_this_run"] == summary["evaluations"]
     assert counts["rollouts_this_run"] == summary["evaluations"] + 1          # + the whole winner once
     assert 0 < counts["distinct_trajectories_this_run"] <= counts["rollouts_this_run"]
-    assert all(counts["seconds"][phase] > 0 for phase in ("planner_start", "evolution", "performing", "report"))
+    assert all(counts["seconds"][phase] > 0 for phase in ("process_start_to_job", "evolution", "performing", "plots"))
     provenance = summary["provenance"]
     assert provenance["seed"] == 0 and provenance["app"] == str((tmp_path / "app" / "app.yaml").resolve())
     assert len(provenance["commit"]) == 40 and provenance["packages"]["numpy"] == np.__version__

@@ -92,6 +92,8 @@ def test_execute_words_are_validated_with_the_option_named():
         ExecuteRequest.from_words("PAINT", ["--joints", [1, 1]])
     with pytest.raises(RequestError, match="--epsilon"):
         ExecuteRequest.from_words("PAINT", ["--epsilon", float("nan")])
+    with pytest.raises(RequestError, match="--warm_start: .*warm_start searches point by point"):
+        ExecuteRequest.from_words("PAINT", ["--strategy", "full", "--warm-start", True])
     with pytest.raises(RequestError, match=r"joints \[6\] are out of range for rightArm"):
         ExecuteRequest.from_words("PAINT", ["--joints", [0, 6]]).check_against(load_robot("teo").part("rightArm"))
 

@@ -62,12 +62,12 @@ def test_a_malformed_launch_argument_is_named(arg: str, message: str) -> None:
 
 
 def test_a_parameter_is_replaced_else_a_set_entry_else_added() -> None:
-    overrides = parse_overrides(["planner.seed=3", "planner.epsilon=6", "planner.runs=/tmp/r",
+    overrides = parse_overrides(["planner.seed=3", "planner.epsilon=6", "planner.runs=runs/r",
                                  "planner.max-evaluations=200", "planner.segment=", "planner.exit=",
                                  'planner.options={"restarts": 2}'])
     tree = read_app(PAINT, overrides)
     params = planner_parameters(tree)
-    assert params["runs"] == "/tmp/r" and params["max-evaluations"] == 200 and "exit" not in params
+    assert params["runs"] == "runs/r" and params["max-evaluations"] == 200 and "exit" not in params
     assert params["set"] == ["strategy=iet", "optimizer=cmaes", "arm=rightArm", "joints=[0,1,3]", "seed=3",
                              "epsilon=6", "warm_start=true", 'options={"restarts": 2}']
     app = check_app(tree, PAINT)
@@ -157,3 +157,8 @@ def test_a_sweep_runs_each_in_its_own_folder_and_tabulates_the_reports(tmp_path:
         assert copy["modules"][0]["parameters"] == {"runs": str(sweep.resolve() / run / "reports"), "seed": 7}
         assert (sweep / run / "reports" / "job" / "summary.json").is_file()
     assert "successes 2/2; evaluations mean 107 (107–107)" in (sweep / "sweep.md").read_text()
+
+
+def test_a_value_an_app_file_cannot_hold_is_named() -> None:
+    with pytest.raises(YamlFileError, match=r"'planner.seed=2024-01-01': VALUE is a date"):
+        parse_overrides(["planner.seed=2024-01-01"])

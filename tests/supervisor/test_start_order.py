@@ -15,7 +15,7 @@ def test_a_module_starts_once_its_own_needs_are_ready_not_its_tier(supervise, co
     run = supervise(f"""
 modules:
   - id: slow
-    command: {counter('slow', '--configure-delay', '1.5')}
+    command: {counter('slow', '--configure-delay', '4')}
   - id: fast
     command: {counter('fast')}
   - id: after_fast
