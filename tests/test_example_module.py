@@ -94,7 +94,10 @@ def test_the_example_app_reports_the_arms_speed_while_it_moves(example_app: Node
         np.testing.assert_array_equal(s.speed, np.abs(state.velocity))
     for before, s in zip(speeds, speeds[1:]):       # … and its peak only ever rises, to a speed seen
         assert (s.peak >= before.peak).all() and (s.peak >= s.speed).all()
-    assert final.peak[0] == max(s.speed[0] for s in speeds)
+    # the peak covers every speed received; the module saw every state, while this test may miss a few
+    # of its samples on a busy machine (streams drop rather than block), so the peak can be one missed
+    assert final.peak[0] >= max(s.speed[0] for s in speeds)
+    assert final.peak[0] <= max(abs(state.velocity[0]) for state in seen.values()) * 1.5
     # the move's mean speed, as a bound: the simulator's measured speed wavers on a busy machine
     assert final.peak[0] >= 0.8 * 20 / moved_for
     assert final.speed[0] < 1.0                     # arrived: still again
