@@ -19,7 +19,6 @@ import os
 import platform
 import re
 import subprocess
-import tempfile
 import time
 from importlib import metadata
 from collections.abc import Mapping, Sequence
@@ -32,6 +31,7 @@ from matplotlib.figure import Figure
 from scipy.stats import linregress
 
 from shared.cgda.execution import Step, travel
+from shared.files import write_json
 
 LAB_PAINT_IET_CUMULATIVE_EVALUATIONS = (10, 22.4, 33.6, 44.7, 57.2, 71.2, 86.7, 102.3, 118.5, 138.5, 157, 184.8,
                                         217.2, 265.8, 334.6, 419.7, 539.2)
@@ -47,24 +47,6 @@ explains less than 81 % of the variance."""
 
 class RunFolderError(ValueError):
     """A run folder whose files cannot be used; the message names the file and field."""
-
-
-def _write_json(path: Path, data: Any) -> None:
-    """Atomic and durable: a unique temporary file beside `path`, flushed to disk, then renamed over it,
-    so a crash leaves the old file or the new one, never a mix (and two writers never share a temp file)."""
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w") as f:
-            f.write(json.dumps(data, indent=1, allow_nan=False))
-            f.flush()
-            os.fsync(f.fileno())
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)                 # mkstemp's 0600 would hide reports from others
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
 
 
 def provenance(seed: int) -> dict[str, Any]:
@@ -120,7 +102,7 @@ class RunFolder:
             path = path.with_name(f"{path.name.rsplit('~', 1)[0]}~{suffix}")
         path.mkdir(parents=True)
         folder = cls(path)
-        _write_json(path / "request.json", dict(request))
+        write_json(path / "request.json", dict(request))
         return folder
 
     @staticmethod
@@ -137,7 +119,7 @@ class RunFolder:
         return data
 
     def save_steps(self, steps: Sequence[Step]) -> None:
-        _write_json(self.path / "checkpoint.json", {"steps": [s.to_dict() for s in steps]})
+        write_json(self.path / "checkpoint.json", {"steps": [s.to_dict() for s in steps]})
 
     def load_steps(self) -> list[Step]:
         path = self.path / "checkpoint.json"
@@ -156,7 +138,7 @@ class RunFolder:
 
     def write_summary(self, summary: Mapping[str, Any]) -> Path:
         path = self.path / "summary.json"
-        _write_json(path, dict(summary))
+        write_json(path, dict(summary))
         return path
 
 

@@ -20,6 +20,7 @@ from pydantic import BaseModel, ConfigDict, ValidationError, field_validator
 
 from .data import DataError, Feature
 from .generalization import GeneralizedAction, Provenance
+from ..files import write_json
 
 __all__ = ["FORMAT", "VERSION", "LibraryError", "ActionLibrary", "to_json", "from_json"]
 
@@ -161,13 +162,10 @@ class ActionLibrary:
         return self.directory / f"{name}.json"
 
     def save(self, model: GeneralizedAction) -> Path:
-        """Writes atomically (temporary file, then rename) so readers never see half a file."""
+        """Writes atomically and durably (`shared.files`), so readers never see half a file."""
         path = self.path(model.name)
         self.directory.mkdir(parents=True, exist_ok=True)
-        tmp = path.with_suffix(".json.tmp")
-        tmp.write_text(json.dumps(to_json(model), indent=1, allow_nan=False))
-        tmp.replace(path)
-        return path
+        return write_json(path, to_json(model))
 
     def load_file(self, path: Path) -> GeneralizedAction:
         try:
