@@ -33,8 +33,8 @@ import canopen
 import numpy as np
 from canopen.profiles.p402 import State402
 
-from modules.controller_manager import ipos
-from modules.controller_manager.profile import trapezoid_step
+from shared.can import ipos
+from shared.robot.profile import trapezoid_step
 
 log = logging.getLogger(__name__)
 

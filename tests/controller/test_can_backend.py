@@ -10,7 +10,7 @@ from collections.abc import Iterator
 import can
 import pytest
 
-from modules.controller_manager import ipos
+from shared.can import ipos
 from modules.controller_manager.backends import BackendError, FaultError, LimitError, make_backend
 from shared.contracts.board import Mode
 from modules.controller_manager.backends.can import CanBackend

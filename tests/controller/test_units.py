@@ -4,10 +4,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from modules.controller_manager import ipos
+from shared.can import ipos
 from modules.controller_manager.emulated_drive import next_state
-from modules.controller_manager.ipos import DriveUnits
-from modules.controller_manager.profile import trapezoid_step
+from shared.can.ipos import DriveUnits
+from shared.robot.profile import trapezoid_step
 from shared.robot.model import Drive
 
 FORWARD = DriveUnits(Drive(21, 4096, 160.0, False, 10.0, 0.0706))

@@ -32,7 +32,7 @@ import canopen
 import numpy as np
 from canopen.profiles.p402 import State402
 
-from modules.controller_manager import ipos
+from shared.can import ipos
 from modules.controller_manager.backends.base import Backend, BackendError, FaultError, JointReading, PartContext
 from modules.controller_manager.emulated_drive import EmulatedDrives
 from shared.contracts.board import Mode

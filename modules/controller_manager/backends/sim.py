@@ -16,7 +16,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from modules.controller_manager.backends.base import Backend, BackendError, JointReading, PartContext
-from modules.controller_manager.profile import trapezoid_step
+from shared.robot.profile import trapezoid_step
 from shared.bus import Node
 from shared.contracts import keys
 from shared.contracts.board import JointCommand, JointState, Mode
