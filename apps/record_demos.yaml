@@ -3,6 +3,9 @@
 # YARP datadumper folder per repetition, and the demonstrator ends the app when all are done.
 #   cgda run apps/record_demos.yaml
 #   cgda learn demos/clean/*/tracker/marker/features/data.log --name clean --library actions
+# A run owns its folder: a second run refuses a `demos` holding the first's demonstrations (give
+# recorder.dir=other, or recorder.append=true to number on after them); a demonstration cut short
+# (Ctrl-C, a crash) is marked incomplete and `cgda learn` skips it, naming it.
 # The marker's actions happen where TEO's left arm reaches, so what is recorded TEO can redo.
 # The recorder files each repetition under the action the demonstrator shows.
 # For ROTATE (a blue bar turned about the camera's axis; features X Y Z in mm and angle in deg):

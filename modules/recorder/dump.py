@@ -2,10 +2,12 @@
 
 One folder per recorded key (its chunks become sub-folders: `tracker/marker/features/`), as
 datadumper makes one folder per port. Each sample is one `write()` of one whole line on an
-append-only file, so a crash loses at most the sample being written and never leaves half a line;
-`close()` fsyncs. Numbers are written in their shortest round-trip form, so a replayed and
-re-recorded stream is identical. `info.log` holds datadumper's `Type:` and connection lines plus
-what a player needs to rebuild the messages (schema, object, names, units).
+append-only file, so a crash loses at most the sample being written and never leaves half a line.
+Numbers are written in their shortest round-trip form, so a replayed and re-recorded stream is
+identical. `info.log` holds datadumper's `Type:` and connection lines plus what a player needs to
+rebuild the messages (schema, object, names, units), and the markers that tell a reader how the
+recording ended: `begin:` on disk before the first sample, `end: complete|interrupted` written last
+at `close()`, once the data is fsynced; a stream cut by SIGKILL has no `end:` (`recording_state`).
 """
 from __future__ import annotations
 
@@ -19,6 +21,7 @@ import msgspec
 import numpy as np
 
 from shared.bus.codec import DecodeError, array_from_wire
+from shared.cgda.data import BEGIN, END, INFO_FILE, RECORDED, Recording
 
 MSGPACK = "application/msgpack;"
 
@@ -87,13 +90,18 @@ class StreamWriter:
         self.folder, self.key, self.first = folder, key, first
         self.samples = self.invalid = 0
         folder.mkdir(parents=True, exist_ok=True)
-        self._info(f"Type: Bottle;\n[{time.time():.6f}] {key} [connected]\nkey: {key}\nschema: {first.schema}\n"
-                   f"object: {first.object}\nnames: {' '.join(first.names)}\nunits: {' '.join(first.units)}\n")
-        self._fd = os.open(folder / "data.log", os.O_WRONLY | os.O_CREAT | os.O_APPEND, 0o644)
+        now = time.time()
+        self._info(f"Type: Bottle;\n[{now:.6f}] {key} [connected]\nkey: {key}\nschema: {first.schema}\n"
+                   f"object: {first.object}\nnames: {' '.join(first.names)}\nunits: {' '.join(first.units)}\n"
+                   f"{BEGIN}: {now:.6f}\n")
+        _sync_folder(folder)               # the begin marker is on disk before any data can be
+        self._fd = os.open(folder / RECORDED, os.O_WRONLY | os.O_CREAT | os.O_APPEND, 0o644)
 
     def _info(self, text: str) -> None:
-        with open(self.folder / "info.log", "a") as f:
+        with open(self.folder / INFO_FILE, "a") as f:
             f.write(text)
+            f.flush()
+            os.fsync(f.fileno())
 
     def write(self, seq: int, sample: Sample) -> None:
         """Appends one line; a sample of an object not seen is counted, not written as numbers."""
@@ -106,8 +114,21 @@ class StreamWriter:
         os.write(self._fd, line.encode())
         self.samples += 1
 
-    def close(self) -> None:
+    def close(self, ended: bool = True) -> None:
+        """Data to disk, then the end marker: `complete`, or `interrupted` when the demonstration
+        had not `ended` (the recorder was stopped in the middle of it)."""
         os.fsync(self._fd)
         os.close(self._fd)
+        _sync_folder(self.folder)
+        state = Recording.COMPLETE if ended else Recording.INTERRUPTED
         self._info(f"[{time.time():.6f}] {self.key} [disconnected]\nsamples: {self.samples}\n"
-                   f"invalid: {self.invalid}\n")
+                   f"invalid: {self.invalid}\n{END}: {state}\n")
+
+
+def _sync_folder(folder: Path) -> None:
+    """Makes the folder's entries (a new data.log) durable, as a file's fsync does not."""
+    fd = os.open(folder, os.O_RDONLY)
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)

@@ -12,6 +12,7 @@ from __future__ import annotations
 import argparse
 import heapq
 import time
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -21,7 +22,7 @@ import numpy as np
 from shared.bus import join
 from shared.contracts.board import JointState
 from shared.contracts.tracker import Features
-from shared.cgda.data import DataError, YarpLog, read_yarp_log
+from shared.cgda.data import DataError, DataWarning, YarpLog, read_yarp_log
 from shared.module import Module
 
 
@@ -50,8 +51,12 @@ class Stream:
 
 
 def read_stream(data: Path, stream: str) -> Stream:
-    """A data file and the info.log beside it (if any); `stream` is its folder relative to the demo."""
+    """A data file and the info.log beside it (if any); `stream` is its folder relative to the demo.
+    An incomplete recording is replayed as it is, with a `DataWarning` saying so."""
     log = read_yarp_log(data)
+    if not log.recording.complete:
+        warnings.warn(f"{data}: incomplete recording ({log.recording}: not closed at the end of its demonstration); "
+                      f"replayed as recorded", DataWarning, stacklevel=2)
     return Stream(log.info.get("key") or stream, log.info.get("schema", "cgda.Features/1"),
                   log.info.get("object") or stream.rsplit("/", 1)[-1], log)
 

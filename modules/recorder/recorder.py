@@ -1,11 +1,16 @@
 """The recorder module (YARP's datadumper): any set of keys into one folder per demonstration.
 
 `<dir>/<action>/<NNN>/<key>/data.log` (+ `info.log`), NNN counting each action's demonstrations
-from 001. Controlled over `recorder/rpc` — `start [action]`, `stop`, `next` — so from the console
-or a script; `start` records the action it is given (a demonstrator showing several), `--action`
-when none.
+from 001. One run owns its `--dir`: a recorder refuses to start on a folder holding an earlier
+run's demonstrations unless `--append` (then numbering goes on), so two runs never mix silently
+under one glob. Controlled over `recorder/rpc` — `start [action]`, `stop`, `next` — so from the
+console or a script; `start` records the action it is given (a demonstrator showing several),
+`--action` when none.
 Samples are written from Zenoh's callback as they arrive (nothing is queued to be lost); a
-sample that cannot be recorded is counted, logged once per burst and dropped.
+sample that cannot be recorded is counted, logged once per burst and dropped. A demonstration is
+marked complete only when `stop`/`next` ends it; one still recording when the recorder is told to
+quit (Ctrl-C, the app ending) is closed at a sample boundary but marked interrupted, since the
+movement it holds was cut short; one cut by SIGKILL has no end marker. Readers skip both.
 """
 from __future__ import annotations
 
@@ -40,11 +45,22 @@ class Recorder(Module):
         parser.add_argument("--dir", type=Path, default=Path("demos"), help="root folder of the recordings")
         parser.add_argument("--action", default="action",
                             help="action name: the folder under --dir (when 'start' names none)")
-        parser.add_argument("--start", action="store_true", help="start the first demonstration at once")
+        parser.add_argument("--start", action="store_true",
+                            help="start the first demonstration at once (it still ends with 'stop' or 'next': "
+                                 "one the recorder quits in is marked interrupted)")
+        parser.add_argument("--append", action="store_true",
+                            help="record into a --dir holding earlier runs' demonstrations, numbering on")
 
     def configure(self, args: argparse.Namespace) -> None:
         self.keys = [validate_key(k) for k in args.key]
         self.action = validate_chunk(args.action, "action name")
+        earlier = _demonstrations(args.dir)
+        if earlier and not args.append:
+            raise ValueError(f"{args.dir} holds {len(earlier)} demonstration(s) of an earlier run "
+                             f"({', '.join(earlier[:3])}{', …' if len(earlier) > 3 else ''}): record into "
+                             f"another --dir, move them away, or pass --append to number on after them")
+        if earlier:
+            self.log.info("appending to %s after its %d demonstration(s)", args.dir, len(earlier))
         self.lock = threading.Lock()
         self.demo: Path | None = None
         self.writers: dict[str, StreamWriter] = {}
@@ -91,17 +107,23 @@ class Recorder(Module):
             return str(self.demo)
 
     def _stop_demo(self) -> dict[str, Any]:
+        return self._end_demo(ended=True)
+
+    def _end_demo(self, ended: bool) -> dict[str, Any]:
+        """Closes the demonstration's files, marked complete if it `ended`, else interrupted."""
         with self.lock:
             if self.demo is None:
                 raise RpcError("not recording; 'start' first")
             counts = {k: w.samples for k, w in self.writers.items()}
             for w in self.writers.values():
-                w.close()
+                w.close(ended)
             demo, self.demo, self.writers = self.demo, None, {}
         if not counts:                       # nothing arrived: leave no empty demonstration behind
             shutil.rmtree(demo)
-        else:
+        elif ended:
             self.done.append(str(demo))
+        else:
+            self.log.warning("stopped mid-demonstration: %s marked interrupted (readers skip it)", demo)
         self.log.info("stopped %s: %s", demo, counts or "no samples")
         return {"folder": str(demo), "samples": counts}
 
@@ -119,4 +141,12 @@ class Recorder(Module):
 
     def close(self) -> None:
         if self.demo is not None:
-            self._stop_demo()
+            self._end_demo(ended=False)
+
+
+def _demonstrations(root: Path) -> list[str]:
+    """The demonstration folders `<action>/<NNN>` under `root`, as `action/NNN`."""
+    if not root.is_dir():
+        return []
+    return sorted(f"{d.parent.name}/{d.name}" for a in root.iterdir() if a.is_dir()
+                  for d in a.iterdir() if d.is_dir() and _DEMO.match(d.name))

@@ -6,7 +6,8 @@ stream folders per demonstration merged by timestamp. Heavy imports stay inside 
 that `cgda --help` is fast. Bad input ends the
 command with `error: <file>: <what>` on stderr and exit status 2; data defects that do not
 stop the work are printed as `warning: …` on stderr, so `--json` output on stdout stays
-exact JSON.
+exact JSON. A recording the recorder did not close at the end of its demonstration (killed, or
+stopped mid-demonstration) is skipped with a warning naming it, unless `--include-incomplete`.
 """
 from __future__ import annotations
 
@@ -45,6 +46,10 @@ _STRICT = typer.Option("--strict", help="DMF exactly as given: fail when a selec
                                         "the set or its filter leaves fewer than the next block "
                                         "needs, instead of skipping it or keeping back the "
                                         "best-scoring ones with a warning.")
+_INCOMPLETE = typer.Option("--include-incomplete", help="Keep recordings the recorder did not close "
+                                                         "at the end of their demonstration (killed, "
+                                                         "or stopped mid-demonstration); skipped with a "
+                                                         "warning otherwise.")
 _JSON = typer.Option("--json", help="Print the result as JSON on stdout.")
 _PLOT = typer.Option("--plot", help="Write PNG figures into this directory.")
 
@@ -81,14 +86,14 @@ def _limits(items: list[str] | None) -> dict[str, tuple[float, float]]:
 
 
 def _load(files: list[Path], format: str, columns: str | None, limit: list[str] | None,
-          streams: str | None, pattern: str):
+          streams: str | None, pattern: str, include_incomplete: bool):
     """One demonstration per file (folders expanded), or per merged group with `streams`."""
     from .data import demonstration_files, parse_columns, read_demonstrations, read_streams
     if streams:
-        return read_streams(files, _streams(streams), pattern, format).pick(
-            parse_columns(columns), _limits(limit))
+        return read_streams(files, _streams(streams), pattern, format,
+                            include_incomplete=include_incomplete).pick(parse_columns(columns), _limits(limit))
     return read_demonstrations(demonstration_files(files), format, parse_columns(columns),
-                               _limits(limit))
+                               _limits(limit), include_incomplete)
 
 
 def _streams(text: str) -> list[str]:
@@ -188,13 +193,14 @@ def select_cmd(
     strict: Annotated[bool, _STRICT] = False,
     streams: Annotated[Optional[str], _STREAMS] = None,
     pattern: Annotated[str, _PATTERN] = "data*.log",
+    include_incomplete: Annotated[bool, _INCOMPLETE] = False,
     json_: Annotated[bool, _JSON] = False,
     plot: Annotated[Optional[Path], _PLOT] = None,
 ) -> None:
     """DMF: print demonstration and feature z-scores and what is kept."""
     from .dmf import select
     with _reported():
-        demos = _load(files, format, columns, limit, streams, pattern)
+        demos = _load(files, format, columns, limit, streams, pattern, include_incomplete)
         selection = select(demos, *_selectors(alpha, filter_, passes, demo_normalization,
                                               feature_normalization, reduction, dissimilarity,
                                               mapping, strict))
@@ -230,6 +236,7 @@ def learn_cmd(
     strict: Annotated[bool, _STRICT] = False,
     streams: Annotated[Optional[str], _STREAMS] = None,
     pattern: Annotated[str, _PATTERN] = "data*.log",
+    include_incomplete: Annotated[bool, _INCOMPLETE] = False,
     json_: Annotated[bool, _JSON] = False,
     plot: Annotated[Optional[Path], _PLOT] = None,
 ) -> None:
@@ -237,7 +244,7 @@ def learn_cmd(
     from .generalization import Generalizer, learn
     from .library import ActionLibrary, to_json
     with _reported():
-        demos = _load(files, format, columns, limit, streams, pattern)
+        demos = _load(files, format, columns, limit, streams, pattern, include_incomplete)
         demo_sel, feat_sel = (None, None) if no_select else _selectors(
             alpha, "zscore", 1, "none", feature_normalization, "columns", "dtw", "sum", strict)
         model, selection = learn(demos, name, demo_sel, feat_sel,
@@ -267,6 +274,7 @@ def recognize_cmd(
         help="dtw: eq. 5.5; euclidean: eq. 5.6.")] = "dtw",
     streams: Annotated[Optional[str], _STREAMS] = None,
     pattern: Annotated[str, _PATTERN] = "data*.log",
+    include_incomplete: Annotated[bool, _INCOMPLETE] = False,
     json_: Annotated[bool, _JSON] = False,
     plot: Annotated[Optional[Path], _PLOT] = None,
 ) -> None:
@@ -275,17 +283,19 @@ def recognize_cmd(
     With one query, --json prints {"ranking": [{"action", "cost"}, …]}; with several,
     {"queries": [{"file", "ranking"}, …]} ("file": the query's file, or its merged streams).
     """
-    from .data import demonstration_files, parse_columns, read_demonstration, read_streams
+    from .data import (complete_recordings, demonstration_files, parse_columns, read_demonstration,
+                       read_streams)
     from .library import ActionLibrary
     from .recognition import cost_matrix
     with _reported():
         models = ActionLibrary(library).load_all()
         if streams:
-            queries = list(read_streams(files, _streams(streams), pattern, format)
-                           .pick(parse_columns(columns)))
+            queries = list(read_streams(files, _streams(streams), pattern, format,
+                                        include_incomplete=include_incomplete).pick(parse_columns(columns)))
         else:
-            queries = [read_demonstration(f, format, parse_columns(columns))
-                       for f in demonstration_files(files)]
+            found = demonstration_files(files)
+            queries = [read_demonstration(found[i], format, parse_columns(columns))
+                       for i in complete_recordings([(str(f), [f]) for f in found], include_incomplete)]
         sources = [q.source for q in queries]
         matrix = cost_matrix(queries, models, metric)
         names = [m.name for m in models]

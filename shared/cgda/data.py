@@ -6,7 +6,9 @@ YARP datadumper logs (`id timestamp values…`), the lab's headerless recorder f
 its own clock and rate, are aligned onto common times by `align_streams`.
 
 Bad input raises `DataError` naming the file and line; suspicious but usable data (identical
-demonstrations, streams whose clocks disagree) is reported with a `DataWarning`.
+demonstrations, streams whose clocks disagree) is reported with a `DataWarning`. The set readers
+skip a recording the recorder did not close at the end of its demonstration (`recording_state`),
+with a `DataWarning` naming it, unless asked to keep it.
 """
 from __future__ import annotations
 
@@ -24,6 +26,7 @@ __all__ = [
     "DataError", "DataWarning", "Feature", "Demonstration", "DemonstrationSet", "FileFormat",
     "YarpLog", "read_info", "read_yarp_log", "read_yarp", "read_lab", "read_csv", "read_demonstration", "read_demonstrations",
     "align_streams", "read_stream_folders", "read_streams", "parse_columns", "demonstration_files",
+    "Recording", "recording_state", "complete_recordings",
 ]
 
 Column = int | str
@@ -331,6 +334,68 @@ def read_info(data: str | Path) -> dict[str, str]:
     return out
 
 
+BEGIN, END = "begin", "end"
+"""The recorder's `info.log` fields: `begin:` when a stream is opened, `end:` the last line written
+when it is closed (after its data is on disk). A datadumper or lab log has neither."""
+
+
+class Recording(StrEnum):
+    """How a data file's recording ended, from the `begin:`/`end:` fields of its `info.log`."""
+
+    COMPLETE = "complete"         # closed by the recorder when its demonstration ended
+    INTERRUPTED = "interrupted"   # closed cleanly, but the recorder stopped mid-demonstration
+    OPEN = "open"                 # begun, never closed: the recorder was killed (or still records)
+    FOREIGN = "foreign"           # no markers (YARP's datadumper, the lab's logs): read as complete
+
+    @property
+    def complete(self) -> bool:
+        """Whether readers take it without being asked to (`include_incomplete`)."""
+        return self in (Recording.COMPLETE, Recording.FOREIGN)
+
+
+_WHY = {Recording.INTERRUPTED: "the recorder was stopped before its demonstration ended",
+        Recording.OPEN: "never closed by the recorder: it was killed, or is still recording"}
+
+
+def recording_state(data: str | Path) -> Recording:
+    """How the recording of `data` ended; a file without our markers is `FOREIGN`."""
+    return _recording(read_info(data), Path(data))
+
+
+def _recording(info: Mapping[str, str], data: Path) -> Recording:
+    """The state the `info` read beside `data` gives; an `end:` of another word is refused."""
+    if BEGIN not in info:
+        return Recording.FOREIGN
+    end = info.get(END)
+    if end is None:
+        return Recording.OPEN
+    word = next(iter(end.split()), "")
+    if word not in (Recording.COMPLETE, Recording.INTERRUPTED):
+        raise DataError(f"{data.parent / INFO_FILE}: {END}: {end!r}; expected "
+                        f"{Recording.COMPLETE} or {Recording.INTERRUPTED}")
+    return Recording(word)
+
+
+def complete_recordings(groups: Sequence[tuple[str, Sequence[Path]]], include_incomplete: bool = False
+                        ) -> list[int]:
+    """Indices of the demonstrations (label, its files) to read: those whose every file is
+    complete, or all with `include_incomplete`; each incomplete one is named in a `DataWarning`."""
+    keep = []
+    for i, (label, files) in enumerate(groups):
+        cut = [(f, s) for f in files if not (s := recording_state(f)).complete]
+        if cut:
+            why = "; ".join(_WHY[s] if len(files) == 1 else f"{f}: {_WHY[s]}" for f, s in cut)
+            action = "kept (--include-incomplete)" if include_incomplete else \
+                "skipped (--include-incomplete keeps it)"
+            warnings.warn(f"{label}: incomplete recording ({why}); {action}", DataWarning, stacklevel=3)
+        if include_incomplete or not cut:
+            keep.append(i)
+    if groups and not keep:
+        raise DataError(f"no complete recordings among the {len(groups)} given (all incomplete: "
+                        f"{', '.join(label for label, _ in groups)}); --include-incomplete keeps them")
+    return keep
+
+
 @dataclass(frozen=True, eq=False)
 class YarpLog:
     """A datadumper data file as recorded: stamps `t` (N,), `values` (N, M), the features its
@@ -341,6 +406,11 @@ class YarpLog:
     features: tuple[Feature, ...]
     info: Mapping[str, str]
     source: Path
+
+    @property
+    def recording(self) -> Recording:
+        """How its recording ended (`recording_state`)."""
+        return _recording(self.info, self.source)
 
 
 def read_yarp_log(path: str | Path) -> YarpLog:
@@ -470,10 +540,13 @@ def read_demonstration(path: str | Path, format: FileFormat | str = FileFormat.A
 
 def read_demonstrations(paths: Sequence[str | Path], format: FileFormat | str = FileFormat.AUTO,
                         columns: Sequence[Column] | None = None,
-                        limits: Mapping[str, tuple[float, float]] | None = None
-                        ) -> DemonstrationSet:
-    """One demonstration per file; `limits` attaches physical limits to features by name."""
-    demos = [read_demonstration(p, format, columns) for p in paths]
+                        limits: Mapping[str, tuple[float, float]] | None = None,
+                        include_incomplete: bool = False) -> DemonstrationSet:
+    """One demonstration per file, incomplete recordings skipped (see `complete_recordings`);
+    `limits` attaches physical limits to features by name."""
+    groups = [(str(p), [Path(p)]) for p in paths]
+    demos = [read_demonstration(paths[i], format, columns)
+             for i in complete_recordings(groups, include_incomplete)]
     if limits:
         demos = [with_limits(d, limits) for d in demos]
     return DemonstrationSet(demos)
@@ -601,7 +674,8 @@ def read_stream_folders(action_dir: str | Path, pattern: str = "data-*.log",
                         format: FileFormat | str = FileFormat.YARP,
                         names: Mapping[str, Sequence[str]] | None = None,
                         units: Mapping[str, Sequence[str]] | None = None,
-                        period: float | None = None) -> DemonstrationSet:
+                        period: float | None = None, include_incomplete: bool = False
+                        ) -> DemonstrationSet:
     """A folder per stream (e.g. `jr3/`, `teo/leftArm/`), one file per demonstration.
 
     Files of one demonstration share their name (`data-1.log` in every stream folder).
@@ -615,12 +689,12 @@ def read_stream_folders(action_dir: str | Path, pattern: str = "data-*.log",
     by_stream: dict[str, dict[str, Path]] = {}
     for f in files:
         by_stream.setdefault(f.parent.relative_to(root).as_posix(), {})[f.name] = f
-    return _merged(_by_name(root, by_stream), format, names, units, period)
+    return _merged(_by_name(root, by_stream), format, names, units, period, include_incomplete)
 
 
 def read_streams(sources: Sequence[str | Path], streams: Sequence[str],
                  pattern: str = "data*.log", format: FileFormat | str = FileFormat.AUTO,
-                 period: float | None = None) -> DemonstrationSet:
+                 period: float | None = None, include_incomplete: bool = False) -> DemonstrationSet:
     """Demonstrations whose `streams` (folders, e.g. `teo/rightArm`) are merged by timestamp.
 
     Each source is one of
@@ -654,7 +728,7 @@ def read_streams(sources: Sequence[str | Path], streams: Sequence[str],
                                 f"{source.name} in stream folder(s) {missing} of {source.parent}")
             groups.append((source.as_posix(),
                            {s: source.parent / s / source.name for s in streams}))
-    return _merged(groups, format, None, None, period)
+    return _merged(groups, format, None, None, period, include_incomplete)
 
 
 def _stream_files(folder: Path, streams: Sequence[str], pattern: str
@@ -684,12 +758,16 @@ def _by_name(root: Path, by_stream: Mapping[str, Mapping[str, Path]]
 
 def _merged(groups: Sequence[tuple[str, Mapping[str, Path]]], format: FileFormat | str,
             names: Mapping[str, Sequence[str]] | None,
-            units: Mapping[str, Sequence[str]] | None, period: float | None
-            ) -> DemonstrationSet:
-    """The demonstrations of `groups` (label, stream -> file), each stream read and named,
-    identical files within a stream reported, then aligned."""
+            units: Mapping[str, Sequence[str]] | None, period: float | None,
+            include_incomplete: bool) -> DemonstrationSet:
+    """The demonstrations of `groups` (label, stream -> file) whose streams are all complete
+    (`complete_recordings`), each stream read and named, identical files within a stream
+    reported, then aligned."""
     if not groups:
         raise DataError("no demonstrations to merge")
+    keep = complete_recordings([(label, list(files.values())) for label, files in groups],
+                               include_incomplete)
+    groups = [groups[i] for i in keep]
     loaded = [{s: _named(read_demonstration(f, format), s, names, units) for s, f in files.items()}
               for _, files in groups]
     for stream in groups[0][1]:

@@ -1,9 +1,11 @@
 """Recordings read as the recorder leaves them (`<dir>/<action>/<NNN>/<key>/data.log` + `info.log`,
 written here by the recorder's own `StreamWriter`): by `cgda select/learn/recognize`, by the planner's
-`learn` through `cgda plan learn`, and several streams of one demonstration merged by timestamp."""
+`learn` through `cgda plan learn`, and several streams of one demonstration merged by timestamp; a
+recording not closed at the end of its demonstration is skipped, a foreign datadumper log is complete."""
 from __future__ import annotations
 
 import json
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -12,7 +14,8 @@ from typer.testing import CliRunner
 
 from modules.cli import app
 from modules.recorder.dump import Sample, StreamWriter
-from shared.cgda.data import DataError, Demonstration, Feature, demonstration_files, read_demonstration
+from shared.cgda.data import (DataError, DataWarning, Demonstration, Feature, Recording, demonstration_files,
+                              read_demonstration, read_demonstrations, read_streams, recording_state)
 from shared.cgda.synthetic import actions
 
 pytestmark = pytest.mark.timeout(60)
@@ -23,8 +26,9 @@ OLD_UNITS = ("", "", "", "", "", "", "", "deg")
 
 
 def record(demo_folder: Path, key: str, demo: Demonstration, t0: float = 1.7e9,
-           schema: str = "cgda.Features/1", units: tuple[str, ...] | None = None) -> Path:
-    """One stream of one demonstration, written by the recorder's writer."""
+           schema: str = "cgda.Features/1", units: tuple[str, ...] | None = None, ended: bool = True) -> Path:
+    """One stream of one demonstration, written by the recorder's writer (closed as `stop` closes
+    it, or as a recorder quitting mid-demonstration does when not `ended`)."""
     names = demo.feature_names
     units = tuple(f.unit for f in demo.features) if units is None else units
 
@@ -34,8 +38,17 @@ def record(demo_folder: Path, key: str, demo: Demonstration, t0: float = 1.7e9,
     writer = StreamWriter(demo_folder.joinpath(*key.split("/")), key, sample(0))
     for i in range(len(demo.t)):
         writer.write(i, sample(i))
-    writer.close()
+    writer.close(ended)
     return demo_folder.joinpath(*key.split("/"), "data.log")
+
+
+def killed(data: Path) -> Path:
+    """`data` as a SIGKILL leaves it: its info.log written up to the begin marker, no further."""
+    info = data.parent / "info.log"
+    lines = info.read_text().splitlines(keepends=True)
+    begin = next(i for i, line in enumerate(lines) if line.startswith("begin: "))
+    info.write_text("".join(lines[:begin + 1]))
+    return data
 
 
 @pytest.fixture(scope="module")
@@ -121,3 +134,47 @@ def test_the_planner_learns_from_a_recorded_folder(bus, recorded, clean, tmp_pat
     assert learned["skipped"] and "with 3 features (X, Y, Z)" in learned["skipped"][0]
     assert len(learned["kept"]) + len(learned["discarded"]) == 7
     assert all(f.endswith("/tracker/marker/features/data.log") for f in learned["kept"])
+
+
+def test_a_demonstration_with_one_stream_not_closed_is_skipped_by_name_unless_kept(clean, tmp_path):
+    action = tmp_path / "clean"
+    for k, demo in enumerate(clean[:4], 1):
+        record(action / f"{k:03d}", MARKER, demo, ended=k != 3)                # 003: the recorder quit mid-way
+        t = np.arange(0.0, demo.duration, 0.1)
+        painted = Demonstration(t, np.linspace(0, 50 + k, len(t)), (Feature("painted", "%"),), "painted")
+        scene = record(action / f"{k:03d}", SCENE, painted, schema="cgda.SceneState/1")
+    open_scene = killed(action / "002" / SCENE / "data.log")
+    assert recording_state(scene) is Recording.COMPLETE and recording_state(open_scene) is Recording.OPEN
+    assert recording_state(action / "003" / MARKER / "data.log") is Recording.INTERRUPTED
+    with pytest.warns(DataWarning) as caught:
+        merged = read_streams([action], [MARKER, SCENE], format="yarp")
+    assert [d.source for d in merged] == [f"{(action / n).as_posix()}/*/data.log" for n in ("001", "004")]
+    cut = [str(w.message) for w in caught if "incomplete" in str(w.message)]
+    assert cut == [f"{(action / '002').as_posix()}/*/data.log: incomplete recording ({open_scene}: never closed "
+                   f"by the recorder: it was killed, or is still recording); skipped (--include-incomplete keeps it)",
+                   f"{(action / '003').as_posix()}/*/data.log: incomplete recording ({action / '003' / MARKER}"
+                   f"/data.log: the recorder was stopped before its demonstration ended); skipped "
+                   f"(--include-incomplete keeps it)"]
+    with pytest.warns(DataWarning, match="kept"):
+        assert len(read_streams([action], [MARKER, SCENE], format="yarp", include_incomplete=True)) == 4
+    with pytest.warns(DataWarning), pytest.raises(DataError, match=r"no complete recordings among the 1 given "
+                                                                    r"\(all incomplete: .*002.*\); --include-"):
+        read_demonstrations([open_scene])
+    (tmp_path / "info.log").write_text("begin: 1.0\nend: maybe\n")
+    with pytest.raises(DataError, match=r"info.log: end: 'maybe'; expected complete or interrupted"):
+        recording_state(tmp_path / "data.log")
+
+
+def test_foreign_datadumper_logs_without_markers_read_as_complete(icra2018, clean, tmp_path):
+    foreign = [f for action in ("iron", "paint") for f in sorted((icra2018 / action).rglob("data-*.log"))]
+    assert foreign and {recording_state(f) for f in foreign} == {Recording.FOREIGN}
+    port = tmp_path / "port"                                   # YARP's own datadumper: info.log, no markers
+    port.mkdir()
+    data = port / "data.log"
+    demo = clean[0]
+    data.write_text("".join(f"{i} {1.5e9 + t:.6f} {v:.6f}\n" for i, (t, v) in enumerate(zip(demo.t, demo.values[:, 0]))))
+    (port / "info.log").write_text("Type: Bottle;\n[1.5e9] /tracker:o [connected]\n[1.6e9] /tracker:o [disconnected]\n")
+    assert recording_state(data) is Recording.FOREIGN
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")                          # no warning: nothing skipped, nothing said
+        assert len(read_demonstrations(foreign[:2])) == 2 and len(read_demonstrations([data])) == 1

@@ -1,5 +1,7 @@
 """Recorder and player between real processes: record → replay → record is identical, the icra2018
-logs replay with their timing, a crash leaves whole lines, bad samples are dropped and counted."""
+logs replay with their timing, a crash leaves whole lines, bad samples are dropped and counted, a
+demonstration cut by SIGKILL or Ctrl-C is read as incomplete and skipped, a second run does not mix
+into the first's folder."""
 from __future__ import annotations
 
 import os
@@ -7,15 +9,20 @@ import signal
 import time
 from pathlib import Path
 
+import json
+
 import numpy as np
 import pytest
+from typer.testing import CliRunner
 
+from modules.cli import app
 from modules.recorder.playback import Schedule, read_demonstration
 from shared.bus import RpcError
 from shared.contracts.board import JointState
 from shared.contracts.tracker import Features
-from shared.cgda.data import DataError, DataWarning
+from shared.cgda.data import DataError, DataWarning, Recording, recording_state
 from shared.cgda.data import read_demonstration as cgda_read
+from shared.cgda.synthetic import actions
 from tests.support import wait_until
 
 pytestmark = pytest.mark.timeout(60)
@@ -173,3 +180,70 @@ def test_player_reads_cut_logs_and_refuses_broken_ones(tmp_path: Path) -> None:
         read_demonstration(tmp_path / "demo")
     with pytest.raises(DataError, match="give the demonstration number"):
         read_demonstration(tmp_path / "nothing-here")
+
+
+def test_only_a_demonstration_that_ended_is_complete_and_cgda_skips_the_others_by_name(bus, tmp_path: Path) -> None:
+    """Three demonstrations stopped over RPC, a fourth cut by SIGKILL, a fifth (a later run, --append)
+    cut by Ctrl-C: files whole in all five, only the first three complete; `cgda select` and `learn`
+    skip the others naming them unless --include-incomplete. A second run without --append refuses."""
+    key, action = "tracker/marker/features", tmp_path / "clean"
+    node = bus.node()
+    pub = node.publisher(key, Features, latched=False, lossless=True)     # what is lost here is the recorder's doing
+    shown = [d.select(["X", "Y", "Z"]) for d in actions(seed=0)["CLEAN"][:5]]
+
+    def show(rpc, k: int) -> Path:
+        """Starts demonstration k and streams it; returns its data.log once every sample is on disk."""
+        folder = Path(rpc.call("start"))
+        assert folder == action / f"{k + 1:03d}"
+        d = shown[k]
+        for i in range(0, len(d.t), 4):
+            pub.put(Features(object="marker", names=list(d.feature_names), values=d.values[i],
+                             units=["mm"] * 3, stamp=100.0 * k + d.t[i]))
+        data = folder / "tracker" / "marker" / "features" / "data.log"
+        assert wait_until(lambda: len(_lines(data)) == len(range(0, len(d.t), 4)), 10), (k, len(_lines(data)))
+        return data
+
+    first = bus.spawn("-m", "modules.recorder", "--key", key, "--dir", str(tmp_path), "--action", "clean",
+                      name="recorder")
+    rpc = node.client("recorder/rpc")
+    assert pub.wait_matching(5)
+    files = []
+    for k in range(3):
+        files.append(show(rpc, k))
+        rpc.call("stop")
+    files.append(show(rpc, 3))
+    os.kill(first.pid, signal.SIGKILL)
+    first.wait(timeout=5)
+
+    refused = bus.spawn("-m", "modules.recorder", "--key", key, "--dir", str(tmp_path), "--name", "again")
+    assert refused.wait(timeout=30) == 1
+    assert f"{tmp_path} holds 4 demonstration(s) of an earlier run (clean/001, clean/002, clean/003, …)" \
+        in bus.output(refused, 5)
+    assert not (action / "005").exists()
+    appended = bus.spawn("-m", "modules.recorder", "--key", key, "--dir", str(tmp_path), "--action", "clean",
+                         "--append", "--name", "again", name="again")
+    files.append(show(node.client("again/rpc"), 4))
+    appended.send_signal(signal.SIGINT)                        # Ctrl-C mid-demonstration
+    assert appended.wait(timeout=10) == 0
+
+    assert [recording_state(f) for f in files] == [Recording.COMPLETE] * 3 + [Recording.OPEN, Recording.INTERRUPTED]
+    assert all(cgda_read(f).values.shape == (len(range(0, len(d.t), 4)), 3) for f, d in zip(files, shown))
+    with pytest.warns(DataWarning, match=r"incomplete recording \(open"):
+        read_demonstration(action / "004")                     # the player replays it, saying so
+    select = CliRunner().invoke(app, ["select", str(action), "--json"])
+    assert select.exit_code == 0, select.output
+    assert [d["source"] for d in json.loads(select.stdout)["demonstrations"]] == list(map(str, files[:3]))
+    for f, why in ((files[3], "never closed by the recorder"),
+                   (files[4], "the recorder was stopped before its demonstration ended")):
+        assert f"warning: {f}: incomplete recording ({why}" in select.stderr
+        assert "skipped (--include-incomplete keeps it)" in select.stderr
+    kept = CliRunner().invoke(app, ["select", str(action), "--include-incomplete", "--json"])
+    assert kept.exit_code == 0, kept.output
+    assert len(json.loads(kept.stdout)["demonstrations"]) == 5 and "kept (--include-incomplete)" in kept.stderr
+    for flags, count in (([], 3), (["--include-incomplete"], 5)):
+        learn = CliRunner().invoke(app, ["learn", *map(str, files), "--name", "clean", "--library",
+                                         str(tmp_path / "lib"), "--json", *flags])
+        assert learn.exit_code == 0, learn.output
+        provenance = json.loads(learn.stdout)["provenance"]
+        assert len(provenance["demonstrations"]) + len(provenance["discarded_demonstrations"]) == count
+        assert f"warning: {files[3]}: incomplete recording" in learn.stderr
