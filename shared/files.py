@@ -38,15 +38,17 @@ def write_atomic(path: str | Path, data: bytes | str, mode: int | None = None) -
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
-    try:
-        dir_fd = os.open(path.parent, os.O_RDONLY)
-    except OSError:
-        return path                                   # a folder that cannot be opened cannot be synced
-    try:
-        os.fsync(dir_fd)
-    finally:
-        os.close(dir_fd)
+    sync_folder(path.parent)
     return path
+
+
+def sync_folder(folder: str | Path) -> None:
+    """Makes the folder's entries (a renamed or new file) durable, as a file's own fsync does not."""
+    fd = os.open(folder, os.O_RDONLY)
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
 
 
 def write_json(path: str | Path, data: Any, indent: int | None = 1) -> Path:

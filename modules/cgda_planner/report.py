@@ -26,11 +26,11 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from scipy.stats import linregress
 
 from shared.cgda.execution import Step, travel
+from shared.cgda.plots import save
 from shared.files import write_json
 
 LAB_PAINT_IET_CUMULATIVE_EVALUATIONS = (10, 22.4, 33.6, 44.7, 57.2, 71.2, 86.7, 102.3, 118.5, 138.5, 157, 184.8,
@@ -188,12 +188,6 @@ def point_growth(steps: Sequence[Step], lab: Sequence[float] | None = None) -> d
 
 
 # -- figures ----------------------------------------------------------------------------------------
-def _save(fig: Figure, path: Path) -> Path:
-    FigureCanvasAgg(fig)
-    fig.savefig(path, dpi=100)
-    return path
-
-
 def features_plot(path: Path, names: Sequence[str], units: Sequence[str], generalized: np.ndarray,
                   simulated: np.ndarray, performed: np.ndarray | None, camera: np.ndarray | None) -> Path:
     """Per feature: the generalized trajectory, the simulated winner and the performance (Figs. 7.10–7.12)."""
@@ -212,7 +206,7 @@ def features_plot(path: Path, names: Sequence[str], units: Sequence[str], genera
         if k == 0:
             ax.legend(fontsize=7)
     ax.set_xlabel("point")
-    return _save(fig, path)
+    return save(fig, path)
 
 
 def joints_plot(path: Path, joints: Sequence[int], start: np.ndarray, simulated: np.ndarray,
@@ -235,7 +229,7 @@ def joints_plot(path: Path, joints: Sequence[int], start: np.ndarray, simulated:
     ax.set_ylabel("joint [deg]")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7)
-    return _save(fig, path)
+    return save(fig, path)
 
 
 def fitness_plot(path: Path, steps: Sequence[Step]) -> Path:
@@ -252,7 +246,7 @@ def fitness_plot(path: Path, steps: Sequence[Step]) -> Path:
     ax.set_ylabel("best fitness")
     ax.set_title("fitness evolution")
     ax.grid(alpha=0.3)
-    return _save(fig, path)
+    return save(fig, path)
 
 
 def time_plot(path: Path, steps: Sequence[Step], growth: Mapping[str, Any] | None) -> Path:
@@ -266,7 +260,7 @@ def time_plot(path: Path, steps: Sequence[Step], growth: Mapping[str, Any] | Non
         ax.set_xlabel("point")
         ax.set_ylabel("time [s]")
         ax.set_title("time per evolution (no time per point: one evolution decides several)", fontsize=9)
-        return _save(fig, path)
+        return save(fig, path)
     fig = Figure(figsize=(6.5, 9.0), layout="constrained")
     x = np.asarray(growth["points"], float)
     lab = growth.get("lab_cumulative_evaluations")
@@ -292,4 +286,4 @@ def time_plot(path: Path, steps: Sequence[Step], growth: Mapping[str, Any] | Non
     ax.set_ylabel("cumulative evaluations")
     ax.set_xlabel("point")
     ax.legend(fontsize=7)
-    return _save(fig, path)
+    return save(fig, path)

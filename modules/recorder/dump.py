@@ -22,6 +22,7 @@ import numpy as np
 
 from shared.bus.codec import DecodeError, array_from_wire
 from shared.cgda.data import BEGIN, END, INFO_FILE, RECORDED, Recording
+from shared.files import sync_folder
 
 MSGPACK = "application/msgpack;"
 
@@ -94,7 +95,7 @@ class StreamWriter:
         self._info(f"Type: Bottle;\n[{now:.6f}] {key} [connected]\nkey: {key}\nschema: {first.schema}\n"
                    f"object: {first.object}\nnames: {' '.join(first.names)}\nunits: {' '.join(first.units)}\n"
                    f"{BEGIN}: {now:.6f}\n")
-        _sync_folder(folder)               # the begin marker is on disk before any data can be
+        sync_folder(folder)               # the begin marker is on disk before any data can be
         self._fd = os.open(folder / RECORDED, os.O_WRONLY | os.O_CREAT | os.O_APPEND, 0o644)
 
     def _info(self, text: str) -> None:
@@ -119,16 +120,8 @@ class StreamWriter:
         had not `ended` (the recorder was stopped in the middle of it)."""
         os.fsync(self._fd)
         os.close(self._fd)
-        _sync_folder(self.folder)
+        sync_folder(self.folder)
         state = Recording.COMPLETE if ended else Recording.INTERRUPTED
         self._info(f"[{time.time():.6f}] {self.key} [disconnected]\nsamples: {self.samples}\n"
                    f"invalid: {self.invalid}\n{END}: {state}\n")
 
-
-def _sync_folder(folder: Path) -> None:
-    """Makes the folder's entries (a new data.log) durable, as a file's fsync does not."""
-    fd = os.open(folder, os.O_RDONLY)
-    try:
-        os.fsync(fd)
-    finally:
-        os.close(fd)

@@ -17,6 +17,8 @@ from typing import Any
 
 import numpy as np
 
+from shared.files import write_atomic
+
 from .report import Row, Verdict
 from .runner import AppRun, Overrides, run_app
 
@@ -41,8 +43,12 @@ def _natural(path: Path) -> list[int | str]:
 
 
 def data_logs(folder: Path) -> list[Path]:
-    """The recorder's `data.log` files under `folder`, one per demonstration, in recording order."""
-    return sorted(folder.rglob("data.log"), key=_natural)
+    """The recorder's complete `data.log` files under `folder`, one per demonstration, in recording
+    order (an incomplete one, cut by a crash, is named in a warning and left out)."""
+    from shared.cgda.data import complete_recordings
+
+    files = sorted(folder.rglob("data.log"), key=_natural)
+    return [files[i] for i in complete_recordings([(str(f), [f]) for f in files])]
 
 
 @dataclass(frozen=True)
@@ -120,7 +126,7 @@ def _blocks(folder: Path, run: AppRun) -> list[Row]:
                 f"discarded {list(fs.discarded_)} (z: {_zrow(fs.feature_names_, fs.scores_, fs.filter.threshold)})",
                 Verdict.REPRODUCED if set(fs.discarded_) == set(THESIS_BAD_FEATURES) else Verdict.NOT_REPRODUCED,
                 (f"{folder.name}/fig7_6-features.png",)))
-    (folder / "table7_1-feature-zscores.txt").write_text("\n".join(lines) + "\n")
+    write_atomic(folder / "table7_1-feature-zscores.txt", "\n".join(lines) + "\n")
     rows.append(Row("7.1 feature selector per normalization (Table 7.1)",
                     "z-scores with normalized data (its page is missing from the thesis text)",
                     "; ".join(f"{n}: discards {', '.join(d) or 'none'}" for n, d in table.items()),

@@ -1,10 +1,11 @@
 """The chapter-7 report: one table *experiment | thesis result | ours | verdict*, as Markdown and JSON."""
 from __future__ import annotations
 
-import json
 from dataclasses import asdict, dataclass, field
 from enum import StrEnum
 from pathlib import Path
+
+from shared.files import write_atomic, write_json
 
 
 class Verdict(StrEnum):
@@ -43,7 +44,7 @@ def write(folder: Path, rows: list[Row], header: dict[str, object]) -> Path:
         lines += ["", "## Figures", ""]
         lines += [f"- {name}: ![{Path(f).stem}]({f})" for name, f in figures]
     readme = folder / "README.md"
-    readme.write_text("\n".join(lines) + "\n")
-    (folder / "results.json").write_text(json.dumps(
-        {"header": header, "rows": [{**asdict(r), "verdict": str(r.verdict)} for r in rows]}, indent=2))
+    write_atomic(readme, "\n".join(lines) + "\n")
+    write_json(folder / "results.json",
+               {"header": header, "rows": [{**asdict(r), "verdict": str(r.verdict)} for r in rows]}, indent=2)
     return readme

@@ -6,6 +6,7 @@ queries x actions cost matrix (Table 7.2).
 """
 from __future__ import annotations
 
+import io
 import re
 from collections.abc import Sequence
 from pathlib import Path
@@ -14,17 +15,20 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
+from ..files import write_atomic
 from .data import DemonstrationSet
 from .generalization import GeneralizedAction
 
 __all__ = ["zscores", "generalization", "cost_matrix"]
 
 
-def _save(fig: Figure, path: Path) -> Path:
+def save(fig: Figure, path: Path) -> Path:
+    """A PNG written atomically (`shared.files`), so a report never holds half a figure."""
     path.parent.mkdir(parents=True, exist_ok=True)
     FigureCanvasAgg(fig)
-    fig.savefig(path, dpi=100)
-    return path
+    png = io.BytesIO()
+    fig.savefig(png, dpi=100, format="png")
+    return write_atomic(path, png.getvalue())
 
 
 def _slug(text: str) -> str:
@@ -43,7 +47,7 @@ def zscores(labels: Sequence[str], scores: np.ndarray, threshold: float, path: P
     ax.set_ylabel("z-score")
     ax.set_title(title)
     ax.legend()
-    return _save(fig, path)
+    return save(fig, path)
 
 
 def generalization(demos: DemonstrationSet, model: GeneralizedAction, directory: Path
@@ -65,7 +69,7 @@ def generalization(demos: DemonstrationSet, model: GeneralizedAction, directory:
         ax.set_ylabel(f"{feature.name} [{feature.unit}]" if feature.unit else feature.name)
         ax.set_title(f"{model.name}: {feature.name}")
         ax.legend(fontsize=8)
-        paths.append(_save(fig, directory / f"{_slug(model.name)}-{_slug(feature.name)}.png"))
+        paths.append(save(fig, directory / f"{_slug(model.name)}-{_slug(feature.name)}.png"))
     return paths
 
 
@@ -83,4 +87,4 @@ def cost_matrix(matrix: np.ndarray, queries: Sequence[str], actions: Sequence[st
     ax.set_xticks(range(len(actions)), actions)
     ax.set_yticks(range(len(queries)), queries, fontsize=8)
     ax.set_title(title)
-    return _save(fig, path)
+    return save(fig, path)
