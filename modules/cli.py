@@ -32,6 +32,8 @@ COMMANDS: tuple[tuple[str, str, str], ...] = (
      "modules.console.cli:hz"),
     ("pub", "Publish a message built from the command line, checked against its schema.",
      "modules.console.cli:pub"),
+    ("estop", "Engage the emergency stop of every control board (or --reset it): they hold and refuse commands "
+              "until reset.", "modules.console.cli:estop"),
     ("select", "DMF: print demonstration and feature z-scores and what is kept.", "shared.cgda.cli:select_cmd"),
     ("learn", "DMF then generalization; saves the action in the library.", "shared.cgda.cli:learn_cmd"),
     ("recognize", "Rank the library's actions by cost against each query (cheapest first).",

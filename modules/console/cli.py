@@ -1,4 +1,4 @@
-"""`cgda console`, `cgda echo`, `cgda hz`, `cgda pub`: the operator's tools on a live system.
+"""`cgda console`, `cgda echo`, `cgda hz`, `cgda pub`, `cgda estop`: the operator's tools on a live system.
 
 Heavy imports stay inside the commands so that `cgda --help` stays fast.
 """
@@ -15,6 +15,9 @@ Connect = Annotated[Optional[str], typer.Option(
     show_default=False)]
 Namespace = Annotated[Optional[str], typer.Option(
     "--namespace", help="Zenoh namespace of the experiment (env CGDA_NAMESPACE)", show_default=False)]
+Prefix = Annotated[Optional[str], typer.Option(
+    "--prefix", help="key prefix of the boards the estop applies to (env CGDA_PREFIX; default teoSim)",
+    show_default=False)]
 
 
 def _key(text: str, what: str) -> str:
@@ -34,6 +37,7 @@ def console(
         "-c", "--command", help="run this command and exit (repeatable; ';' separates several)",
         show_default=False)] = None,
     timeout: Annotated[float, typer.Option(min=0.01, help="seconds to wait for each reply")] = 2.0,
+    prefix: Prefix = None,
     history: Annotated[Optional[Path], typer.Option(
         envvar="CGDA_CONSOLE_HISTORY", help="history file (default ~/.cache/cgda/console_history)",
         show_default=False)] = None,
@@ -41,18 +45,22 @@ def console(
     """Word commands to a module, as `yarp rpc` sends them: a REPL, or a script from -c or stdin.
 
     Exit code of a script: 0 when every command succeeds, 1 at the first that fails (it stops
-    there), 2 when nobody answers.
+    there), 2 when nobody answers. `estop [REASON]` and `estop reset` engage and reset the
+    emergency stop of every board under --prefix, whatever the target.
     """
     from modules.console.repl import Console, default_history, prompt_session, rpc_key
     from shared.bus import InvalidKey
+    from shared.contracts.estop import EStopClient
     from shared.tool import client_node, client_settings
 
     try:
         key = rpc_key(target)
     except InvalidKey as exc:
         raise typer.BadParameter(str(exc), param_hint="TARGET") from None
-    with client_node("console", client_settings(connect, namespace)) as node:
-        shell = Console(node.client(key, timeout=timeout))
+    settings = client_settings(connect, namespace)
+    with client_node("console", settings) as node:
+        shell = Console(node.client(key, timeout=timeout),
+                        estop=EStopClient(node, _key(prefix or settings.prefix, "--prefix"), tool="cgda console"))
         if command or not sys.stdin.isatty():
             try:
                 outcome = shell.run_script(command or sys.stdin)
@@ -129,7 +137,39 @@ def pub(
             pass
 
 
+def estop(
+    reason: Annotated[Optional[str], typer.Option("--reason", help="why (shown in every board's status)",
+                                                  show_default=False)] = None,
+    reset: Annotated[bool, typer.Option("--reset", help="release the estop: the boards take commands again")] = False,
+    prefix: Prefix = None,
+    wait: Annotated[float, typer.Option(min=0.1, help="seconds to wait for the boards to answer")] = 2.0,
+    connect: Connect = None,
+    namespace: Namespace = None,
+) -> None:
+    """Engage the emergency stop of every control board (or --reset it): they hold and refuse commands until reset.
+
+    Exit code: 0 when every board that answers obeys, 1 when one does not, 2 when no board
+    answers (nothing latched the estop).
+    """
+    from shared.contracts.estop import EStopClient
+    from shared.tool import Outcome, client_node, client_settings, fail
+
+    settings = client_settings(connect, namespace)
+    key_prefix = _key(prefix or settings.prefix, "--prefix")
+    with client_node("estop", settings) as node:
+        client = EStopClient(node, key_prefix)
+        boards = client.reset(wait) if reset else client.engage(reason or "", wait)
+    if not boards:
+        raise fail(f"no control board answers under {key_prefix}/estop: nothing is stopped", Outcome.NO_ANSWER)
+    wanted = not reset
+    for part, state in sorted(boards.items()):
+        print(f"{key_prefix}/{part}: estop {'engaged' if state.engaged else 'released'}"
+              f"{f' ({state.reason}, by {state.source})' if state.engaged else ''}")
+    if any(state.engaged != wanted for state in boards.values()):
+        raise typer.Exit(Outcome.FAIL)
+
+
 def register(app: typer.Typer) -> None:
-    """Adds console, echo, hz and pub to `app`: `python -m modules.console`'s commands."""
-    for command in (console, echo, hz, pub):
+    """Adds console, echo, hz, pub and estop to `app`: `python -m modules.console`'s commands."""
+    for command in (console, echo, hz, pub, estop):
         app.command()(command)

@@ -2,6 +2,8 @@
 
 Every module answers `help` with `[[usage, help], …]` (shared.bus.rpc.Vocabulary), so the console
 needs no knowledge of any module: what it completes is what the target says it understands.
+One word is the console's own, whatever the target: `estop [REASON]` / `estop reset` engages or
+resets the emergency stop of every control board (shared/contracts/estop.py).
 """
 from __future__ import annotations
 
@@ -9,7 +11,7 @@ import os
 import re
 import sys
 from pathlib import Path
-from typing import Any, Iterable, Iterator, TextIO
+from typing import TYPE_CHECKING, Any, Iterable, Iterator, TextIO
 
 from prompt_toolkit import PromptSession
 from prompt_toolkit.auto_suggest import AutoSuggestFromHistory
@@ -23,6 +25,9 @@ from shared.bus import RpcClient, RpcError, WordsError, format_words, parse_word
 from shared.bus.messages import RpcReply
 from shared.bus.rpc import DEFAULT_TIMEOUT
 from shared.tool import Outcome
+
+if TYPE_CHECKING:
+    from shared.contracts.estop import EStopClient
 
 _UNQUOTED_SEMICOLON = re.compile(r';(?=(?:[^"]*"[^"]*")*[^"]*$)')
 _PLACEHOLDER_CHARS = set("()<>[]{}|=…")
@@ -117,8 +122,9 @@ class VocabularyCompleter(Completer):
 class Console:
     """Sends word commands to one RPC key and prints the replies the way `yarp rpc` does."""
 
-    def __init__(self, client: RpcClient, out: TextIO = sys.stdout, err: TextIO = sys.stderr) -> None:
-        self.client, self.out, self.err = client, out, err
+    def __init__(self, client: RpcClient, out: TextIO = sys.stdout, err: TextIO = sys.stderr,
+                 estop: EStopClient | None = None) -> None:
+        self.client, self.out, self.err, self.estop = client, out, err, estop
         self.completer = VocabularyCompleter()
 
     @property
@@ -142,6 +148,8 @@ class Console:
         except WordsError as exc:
             print(f"[fail] {exc}", file=self.out, flush=True)
             return Outcome.FAIL
+        if words[:1] == ["estop"] and self.estop is not None:
+            return self.emergency_stop(words[1:])
         try:
             reply = self.client.ask(*words)
         except RpcError as exc:
@@ -153,6 +161,23 @@ class Console:
         else:
             print(format_reply(reply), file=self.out, flush=True)
         return Outcome.OK if reply.ok else Outcome.FAIL
+
+    def emergency_stop(self, args: list[Any]) -> Outcome:
+        """`estop [REASON]` engages, `estop reset` resets the estop of every board under the prefix."""
+        assert self.estop is not None
+        reset = args == ["reset"]
+        boards = self.estop.reset() if reset else self.estop.engage(" ".join(map(str, args)))
+        key = f"{self.estop.prefix}/estop"
+        if not boards:
+            print(f"[fail] no control board answers under {key}: nothing is stopped", file=self.out, flush=True)
+            return Outcome.NO_ANSWER
+        obeyed = sorted(part for part, state in boards.items() if state.engaged != reset)
+        missed = sorted(set(boards) - set(obeyed))
+        if missed:
+            print(f"[fail] {key}: {', '.join(missed)} did not take it", file=self.out, flush=True)
+            return Outcome.FAIL
+        print(f"[ok] {key} {'reset' if reset else 'engaged'} on {', '.join(obeyed)}", file=self.out, flush=True)
+        return Outcome.OK
 
     def run_script(self, lines: Iterable[str]) -> Outcome:
         """Runs commands in order (`;` separates several on a line, `#` starts a comment line);

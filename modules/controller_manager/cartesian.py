@@ -5,7 +5,9 @@ axis-angle in radians, in the root frame, of the tool point (HN, then the `tool`
 `movj` solves IK and makes a joint-space `pos` move with per-joint speeds so that all joints
 arrive together; `movl` follows a straight line (position lerp, orientation slerp, smooth time
 law) with IK each `cpcp` period streamed as `posd`; `movv` integrates a constant twist through
-the Jacobian pseudo-inverse. Every joint value still passes the board's limits.
+the Jacobian pseudo-inverse. Every joint value and profile setting passes the board's one check;
+a fault or an engaged emergency stop refuses a motion before it starts, and a running one stops
+at the board's first refusal.
 """
 from __future__ import annotations
 
@@ -17,6 +19,7 @@ from typing import Any
 import numpy as np
 from scipy.spatial.transform import Rotation, Slerp
 
+from modules.controller_manager.backends.base import Setting
 from modules.controller_manager.control_board import ControlBoard
 from shared.bus import Node, RpcError, Vocabulary
 from shared.contracts import keys
@@ -120,20 +123,23 @@ class CartesianControl:
 
     def movj(self, words: tuple[Any, ...], relative: bool = False) -> None:
         self.stop()
+        self.board.check_commandable()
         q0 = self._q()
         q1 = self._solve(self._target(words, relative), q0)
         dq = np.abs(q1 - q0)
         duration = max(float(self.params["cptd"]), float(np.max(dq / self.board.backend.max_velocity)))
         self._modes(Mode.POS)
         for j in range(self.board.dof):
-            speed = max(dq[j] / duration, 0.1)
-            self.board.backend.set_ref_speed(j, speed)
-            self.board.backend.set_ref_acceleration(j, 4.0 * speed / duration)
+            speed = min(max(dq[j] / duration, 0.1), self.board.joints[j].max_velocity)
+            self.board.set_reference(Setting.SPEED, j, speed)
+            self.board.set_reference(Setting.ACCELERATION, j,
+                                     min(4.0 * speed / duration, self.board.backend.max_acceleration[j]))
         self.board.command(Mode.POS, q1)
         self.state = MOVJ
 
     def movl(self, words: tuple[Any, ...]) -> None:
         self.stop()
+        self.board.check_commandable()
         q0 = self._q()
         T0, T1 = fk(self.chain, q0), self._pose(words)
         q_end = self._solve(T1, q0)                   # refuse unreachable targets before moving
@@ -166,6 +172,7 @@ class CartesianControl:
         if twist.shape != (6,) or not np.all(np.isfinite(twist)):
             raise RpcError(f"{self.key}: movv takes 6 finite numbers (m/s, rad/s)")
         self.stop()
+        self.board.check_commandable()
         self._modes(Mode.POSD)
 
         def integrate() -> None:

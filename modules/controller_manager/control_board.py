@@ -5,12 +5,35 @@ Keys: `<prefix>/<part>/state` (JointState every update), `<prefix>/<part>/comman
 JointCommand), `<prefix>/<part>/rpc` (TEO's joint vocabulary, `help` lists it),
 `<prefix>/<part>/trajectory` (a JointTrajectory, answered by a TrajectoryResult when it ends).
 
-Limits policy, on every path (RPC, stream, controllers): a position target outside the soft
-limits, a velocity above the joint's max velocity or a torque above its max torque is
-**refused** ([fail] over RPC, counted in `rejected` on the stream), never clamped. Streamed
-`posd` setpoints are additionally rate-limited to the max velocity, so a jump in the stream
-becomes a bounded-speed move. The back end re-checks every value, so nothing out of range
-reaches hardware.
+Limits policy, on every path (RPC, stream, Cartesian motions, controllers' torques), with one
+check (`Backend.check_limits`) before a value reaches the board's state: a non-finite value, a
+position target outside the soft limits, a velocity above the joint's max velocity, a torque
+above its max torque, or a reference speed or acceleration that is not positive or beyond its
+bound (`backends/base.py`: ACCELERATION_BOUND) is **refused** ([fail] over RPC naming joint and
+value, counted in `rejected` on the stream), never clamped. Streamed `posd` setpoints are
+additionally rate-limited to the max velocity, so a jump in the stream becomes a bounded-speed
+move. The back end re-checks every value, so nothing out of range reaches hardware. A
+controller's torque that fails the check makes its joints hold position (posd), counted and
+logged; the state stream goes on every period whatever a reference or the hardware did.
+
+Faults (the back end's `faults()`: a drive fault, a lost heartbeat, lost hardware): the board
+latches them. The faulted joints get the back end's quick stop and every joint of the part holds
+where it is (their coordinated motion is lost); a running trajectory stops, the stream's queue
+is dropped, and every command to the part is refused naming joint and reason, so nothing sent
+during the fault runs later. The fault is logged once when it happens and once when the hardware
+reports no fault any more; the joint stays faulted until `set icmd cmod J fidl` (the back end
+recovers there; refused while it still reports the fault), after which it is idle, and `pos`
+or `posd` hold where it is. `get encs` (and the other readings) fail naming the reason while the
+back end says a reading is stale (`JointReading.stale`: the simulator's state stopped coming).
+
+Emergency stop (`shared/contracts/estop.py`): an engaged estop on `<prefix>/estop` makes every
+board hold (or quick-stop, then hold: `estop_reaction`), stops its trajectory, and refuses every
+commanding word, the stream and trajectories until it is reset; `stop`/`stos` and the read
+words keep working and `status` shows who engaged it and why. Each board answers
+`<prefix>/estop/<part>` with the state it obeys and adopts the newest of the others' at start,
+so a board (re)started while the estop is engaged comes up engaged; with an `estop_file` it also
+keeps the state there (written atomically on every change), so a controller manager restarted
+while no other board is up comes up engaged too.
 
 Watchdog: when joints driven by the command stream get no command for `watchdog` seconds
 (100 ms), they hold position: `posd` joints freeze their setpoint, `vel`/`torq` joints switch
@@ -32,25 +55,33 @@ requests are served in turn.
 from __future__ import annotations
 
 import logging
+import os
 import threading
 import time
 from abc import ABC, abstractmethod
 from collections import deque
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import msgspec
 import numpy as np
 
-from modules.controller_manager.backends.base import Backend, BackendError, JointReading
+from modules.controller_manager.backends.base import (ACCELERATION_BOUND, Backend, BackendError, JointReading,
+                                                      LimitError, Setting)
 from modules.controller_manager.trajectory import Plan, Refused
 from shared.bus import Node, RpcError, Vocabulary, join
-from shared.contracts import keys
+from shared.contracts import estop, keys
 from shared.contracts.board import (FORCE_IDLE, JointCommand, JointState, JointTrajectory, Mode, TrajectoryProgress,
                                     TrajectoryResult, TrajectoryStatus)
+from shared.files import write_atomic
 
 log = logging.getLogger(__name__)
+
+ESTOP_REACTIONS = ("hold", "quick-stop")
+"""What a board does when the estop engages: hold where it is, or the back end's quick stop first."""
+
 
 class Controller(ABC):
     """A controller loaded on top of a part (gravity or friction compensation, …)."""
@@ -88,13 +119,17 @@ class ControlBoard:
 
     def __init__(self, node: Node, prefix: str, part: str, backend: Backend, watchdog: float = 0.1,
                  done_tolerance: float = 0.2, settle: float = 1.0, grace: float = 2.0, stale: float = 0.05,
-                 lead: float = 3.0) -> None:
+                 lead: float = 3.0, estop_reaction: str = "hold", estop_file: Path | None = None) -> None:
         """`done_tolerance` (deg): a move has arrived; `settle` (s): how long after its last point a
         trajectory waits for the joints to arrive before it answers completed all the same. A
         trajectory's clock stands still while the hardware's reading is older than `stale` (s),
         one of its joints is faulted, or its reference leads a joint by more than `lead` (deg: a
         simulator running slower than real time; TEO's servo lags ~2 deg at 40 deg/s), so the arm
-        follows the path instead of cutting corners to catch up; after `grace` (s) it stops."""
+        follows the path instead of cutting corners to catch up; after `grace` (s) it stops.
+        `estop_reaction`: one of ESTOP_REACTIONS; `estop_file`: where the estop state is kept
+        across restarts (none: only the other boards keep it)."""
+        if estop_reaction not in ESTOP_REACTIONS:
+            raise ValueError(f"estop reaction is one of {', '.join(ESTOP_REACTIONS)}, not {estop_reaction!r}")
         self.node, self.part, self.backend = node, part, backend
         self.joints = backend.joints
         self.dof = backend.dof
@@ -103,6 +138,10 @@ class ControlBoard:
         self.watchdog, self.done_tolerance, self.settle = watchdog, done_tolerance, settle
         self.grace, self.stale, self.lead = grace, stale, lead
         self.controllers: list[Controller] = []
+        self.estop_reaction, self.estop_file = estop_reaction, estop_file
+        self.estop = estop.RELEASED     # the estop state this board obeys (the newest announcement)
+        self.faults: dict[int, str] = {}       # latched until `fidl`
+        self._reported: set[int] = set()       # latched joints the back end still reports faulted
         self.rejected = 0              # stream commands refused
         self.watchdog_trips = 0
         self._lock = threading.RLock()
@@ -128,6 +167,12 @@ class ControlBoard:
         self._commands = self.node.subscriber(keys.part_command(self.prefix, self.part), JointCommand,
                                               depth=16, on_message=self._on_command, latched=False)
         self._fill_vocabulary()
+        self.node.subscriber(keys.estop(self.prefix), estop.EStop, on_message=self._on_estop, latched=False)
+        kept = estop.states(self.node, self.prefix)        # the latch the other boards keep, and this host's file
+        if self.estop_file is not None:
+            kept[str(self.estop_file)] = self._read_estop_file()
+        self._on_estop(estop.newest(kept))
+        self.node.serve_typed(keys.estop_state(self.prefix, self.part), estop.EStopQuery, lambda _: self.estop)
         self.node.serve(keys.part_rpc(self.prefix, self.part), self.vocabulary)
         self.node.serve_typed(keys.part_trajectory(self.prefix, self.part), JointTrajectory, self.execute)
 
@@ -143,7 +188,8 @@ class ControlBoard:
 
     # -- the periodic step ---------------------------------------------------------------------
     def update(self) -> None:
-        """One control period: back-end step, watchdog, posd rate limit, torques, state."""
+        """One control period: back-end step, faults, watchdog, posd rate limit, torques, state.
+        The state goes out every period, whatever a reference or the hardware did."""
         with self._lock:
             now = time.monotonic()
             dt, self._last_update = min(now - self._last_update, 0.05), now
@@ -151,33 +197,127 @@ class ControlBoard:
                 self._apply_stream()
                 self.backend.update()
                 self.reading = reading = self.backend.read()
+                self._latch(reading.faults)
                 if self._stream_joints and now - self._last_stream > self.watchdog:
                     self._trip_watchdog(reading)
                 if self._run is not None:
                     self._advance(now, reading)
-                faulted = reading.faults
-                posd = [j for j in range(self.dof) if self.modes[j] == Mode.POSD and j not in faulted]
+                posd = [j for j in range(self.dof) if self.modes[j] == Mode.POSD and j not in self.faults]
                 if posd:
                     vmax = self.backend.max_velocity[posd] * dt
                     step = np.clip(self.posd_target[posd] - self.posd_setpoint[posd], -vmax, vmax)
                     if np.any(step != 0):
                         self.posd_setpoint[posd] += step
                         self.backend.write(Mode.POSD, self.posd_setpoint[posd], posd)
-                torq = [j for j in range(self.dof) if self.modes[j] == Mode.TORQ and j not in faulted]
+                torq = [j for j in range(self.dof) if self.modes[j] == Mode.TORQ and j not in self.faults]
                 if torq:
-                    total = self.torque_ref.copy()
-                    for controller in self.controllers:
-                        total += np.asarray(controller.torques(reading), float)
-                    self.backend.write(Mode.TORQ, total[torq], torq)
+                    self._torques(reading, torq)
             except BackendError as exc:
                 self._warn("update", f"{self.base_key}: {exc}")
                 if self._run is not None:
                     self._end(TrajectoryStatus.STOPPED, f"{self.base_key}: {exc}")
-                return
+            reading = self.reading
             self._state.put(JointState(names=self.names, position=reading.position,
                                        velocity=reading.velocity, torque=reading.torque,
                                        mode=[m.value for m in self.modes], stamp=reading.stamp,
                                        trajectory=None if self._run is None else self._run.progress(now)))
+
+    def _torques(self, reading: JointReading, torq: list[int]) -> None:
+        """References plus the controllers' torques, checked like any reference: a controller
+        whose torque fails the check leaves its joints holding position (posd)."""
+        total = self.torque_ref.copy()
+        for controller in self.controllers:
+            total += np.asarray(controller.torques(reading), float)
+        try:
+            self.backend.check_limits(Mode.TORQ, total[torq], torq)
+        except LimitError as exc:
+            self.rejected += 1
+            log.error("%s: refused a controller's torque (%s: %s); joints %s hold position",
+                      self.base_key, ", ".join(c.name for c in self.controllers), exc, torq)
+            for j in torq:
+                self._set_mode(j, Mode.POSD)
+            return
+        self.backend.write(Mode.TORQ, total[torq], torq)
+
+    # -- faults and the emergency stop ----------------------------------------------------------
+    def _latch(self, reported: dict[int, str]) -> None:
+        """Latches new faults and reacts once; logs once when the back end stops reporting them."""
+        new = {j: why for j, why in reported.items() if j not in self.faults}
+        if new:
+            self.faults.update(new)
+            joints = sorted(new)
+            log.error("%s: joints %s faulted (%s); the part holds and refuses commands until "
+                      "'set icmd cmod J fidl'", self.base_key, joints, new[joints[0]])
+            self._halt(joints, f"joint {joints[0]} ({self.names[joints[0]]}) faulted: {new[joints[0]]}")
+        gone = sorted(self._reported - set(reported))
+        if gone:
+            log.warning("%s: the hardware reports no fault on joints %s any more; they stay faulted until "
+                        "'set icmd cmod J fidl'", self.base_key, gone)
+        self._reported = set(reported) & set(self.faults)
+
+    def _halt(self, quick: list[int], why: str) -> None:
+        """The safe reaction: quick stop on `quick`, the trajectory stopped, the stream's queue
+        dropped, and every joint of the part holding where it is."""
+        try:
+            if quick:
+                self.backend.quick_stop(quick)
+        except BackendError as exc:
+            log.error("%s: quick stop of joints %s failed: %s", self.base_key, quick, exc)
+        self._inbox.clear()
+        if self._run is not None:
+            self._end(TrajectoryStatus.STOPPED, f"{self.base_key}: {why}")
+        self._hold(list(range(self.dof)))
+
+    def _on_estop(self, state: estop.EStop) -> None:
+        """Obeys the newest estop announcement (the boards' echoes of one are older or equal)."""
+        with self._lock:
+            if state.stamp <= self.estop.stamp:
+                return
+            was, self.estop = self.estop.engaged, state
+            self._write_estop_file(state)
+            if state.engaged:
+                log.error("%s: EMERGENCY STOP engaged by %s: %s", self.base_key, state.source, state.reason)
+                self._halt(list(range(self.dof)) if self.estop_reaction == "quick-stop" else [],
+                           f"emergency stop: {state.reason} ({state.source})")
+            elif was:
+                log.warning("%s: emergency stop reset by %s; commands are accepted again", self.base_key,
+                            state.source)
+
+    def _read_estop_file(self) -> estop.EStop:
+        """The state kept in `estop_file`; an unreadable file counts as engaged (reset to release)."""
+        try:
+            return msgspec.json.decode(self.estop_file.read_bytes(), type=estop.EStop)
+        except FileNotFoundError:
+            return estop.RELEASED
+        except (OSError, msgspec.DecodeError) as exc:
+            log.error("%s: estop file %s unreadable (%s): taken as engaged", self.base_key, self.estop_file, exc)
+            return estop.EStop(engaged=True, reason=f"estop file unreadable: {exc}", source=str(self.estop_file),
+                               stamp=time.time())
+
+    def _write_estop_file(self, state: estop.EStop) -> None:
+        if self.estop_file is None:
+            return
+        try:
+            os.makedirs(self.estop_file.parent, exist_ok=True)
+            write_atomic(self.estop_file, msgspec.json.encode(state))
+        except OSError as exc:
+            log.error("%s: cannot keep the estop state in %s: %s", self.base_key, self.estop_file, exc)
+
+    def check_commandable(self) -> None:
+        """Raises RpcError, with the reason, when the part takes no motion now (estop, a fault)."""
+        with self._lock:
+            self._refuse(range(self.dof))
+
+    def _refuse(self, joints: Sequence[int], what: str = "commands") -> None:
+        """Raises RpcError while the estop is engaged or a joint of the part is faulted."""
+        if self.estop.engaged:
+            raise RpcError(f"{self.base_key}: emergency stop engaged by {self.estop.source}: {self.estop.reason}; "
+                           f"{what} are refused until it is reset ('cgda estop --reset')")
+        self._latch(self.backend.faults())
+        if self.faults:
+            j = next((j for j in joints if j in self.faults), min(self.faults))
+            raise RpcError(f"{self.base_key}: joint {j} ({self.names[j]}) is faulted: {self.faults[j]}; "
+                           f"the part holds until 'set icmd cmod {j} fidl'")
 
     def _trip_watchdog(self, reading: JointReading) -> None:
         joints = sorted(self._stream_joints)
@@ -218,10 +358,8 @@ class ControlBoard:
         except ValueError as exc:
             raise RpcError(str(exc)) from None
         idx = self._joints(request.joints)
-        faulted = self.backend.faults()
+        self._refuse(idx, "trajectories")
         for j in idx:
-            if j in faulted:
-                raise RpcError(f"{where}: joint {j} ({self.names[j]}) is faulted: {faulted[j]}")
             if self.modes[j] not in (Mode.POS, Mode.POSD):
                 raise RpcError(f"{where}: joint {j} ({self.names[j]}) is in {self.modes[j].value} mode; "
                                f"trajectories run joints in pos or posd ('set icmd cmod {j} posd')")
@@ -263,8 +401,8 @@ class ControlBoard:
             run.stamp, run.fresh = reading.stamp, now
         joints = run.plan.joints
         lag = np.abs(self.posd_setpoint[joints] - reading.position[joints])
-        if bad := [j for j in joints if j in reading.faults]:
-            why = f"joint {bad[0]} ({self.names[bad[0]]}) faulted: {reading.faults[bad[0]]}"
+        if bad := [j for j in joints if j in self.faults]:
+            why = f"joint {bad[0]} ({self.names[bad[0]]}) faulted: {self.faults[bad[0]]}"
         elif now - run.fresh > self.stale:
             why = f"no new hardware reading for {now - run.fresh:.2f} s"
         elif not lag.max() <= self.lead:             # NaN in a reading counts as lagging
@@ -357,18 +495,15 @@ class ControlBoard:
         idx = self._joints(joints)
         vals = self._values(values, idx)
         with self._lock:
+            self._refuse(idx)
             self._supersede(idx, f"a {mode.value} command to joints {idx}")
             for j in idx:
                 if self.modes[j] != mode:
                     raise RpcError(f"{self.base_key}: joint {j} ({self.names[j]}) is in {self.modes[j].value} "
                                    f"mode, not {mode.value}; use 'set icmd cmod {j} {mode.value}'")
-            faulted = self.backend.faults()
             try:
                 if mode == Mode.IDL:
                     raise RpcError(f"{self.base_key}: idl takes no references")
-                if bad := [j for j in idx if j in faulted]:
-                    raise RpcError(f"{self.base_key}: joint {bad[0]} ({self.names[bad[0]]}) is faulted: "
-                                   f"{faulted[bad[0]]}")
                 self.backend.check_limits(mode, vals, idx)
                 if mode == Mode.POSD:
                     self.posd_target[idx] = vals
@@ -407,19 +542,31 @@ class ControlBoard:
         self._stream_joints.discard(j)
 
     def set_mode(self, j: int, mode: str) -> None:
-        """`fidl` is YARP's force idle: idle that also clears a latched drive fault (back ends
-        reset faults when a faulted joint is set idle)."""
+        """`fidl` is YARP's force idle: idle that also clears a latched fault (the back end
+        recovers when a faulted joint is set idle); the board's latch is cleared once the back
+        end reports the joint healthy."""
         (j,) = self._joints([j])
         try:
             mode = Mode.IDL if mode == FORCE_IDLE else Mode(mode)
         except ValueError:
             raise RpcError(f"unknown mode {mode!r}; modes: {', '.join(m.value for m in Mode)}") from None
         with self._lock:
+            if self.estop.engaged:
+                self._refuse([j], "mode changes")
+            if j in self.faults and mode != Mode.IDL:
+                raise RpcError(f"{self.base_key}: joint {j} ({self.names[j]}) is faulted: {self.faults[j]}; "
+                               f"'set icmd cmod {j} fidl' resets it")
             self._supersede([j], f"a change of joint {j} to {mode.value} mode")
             try:
                 self._set_mode(j, mode)
             except BackendError as exc:
                 raise RpcError(f"{self.base_key}: {exc}") from None
+            if j in self.faults:
+                if (still := self.backend.faults().get(j)) is not None:
+                    raise RpcError(f"{self.base_key}: joint {j} ({self.names[j]}) is still faulted: {still}")
+                log.info("%s: joint %d (%s) recovered by fidl (was: %s); idle", self.base_key, j, self.names[j],
+                         self.faults.pop(j))
+                self._reported.discard(j)
 
     def motion_done(self, j: int) -> bool:
         with self._lock:
@@ -429,18 +576,65 @@ class ControlBoard:
             return bool(abs(r.position[j] - self.pos_target[j]) <= self.done_tolerance and abs(r.velocity[j]) < 1.0)
 
     def stop(self, joints: Sequence[int] | None = None) -> None:
-        """Hold the measured position on `joints` in whatever position-like mode they are in."""
+        """Hold the measured position on `joints` (served during an estop or a fault too)."""
         with self._lock:
             idx = self._joints(joints)
             self._supersede(idx, "stop")
+            self._hold(idx)
+
+    def _hold(self, joints: list[int]) -> None:
+        """Each joint holds where it is: `pos` as its target, `posd` its setpoint; `vel` and `torq`
+        switch to `posd` at the measured position, as the watchdog does. A faulted joint gets
+        its targets only (its hardware refuses commands)."""
+        try:
             here = self.backend.read().position
-            for j in idx:
+        except BackendError:
+            here = self.reading.position
+        for j in joints:
+            try:
                 if self.modes[j] == Mode.POS:
-                    self.command(Mode.POS, [float(np.clip(here[j], self.joints[j].lower, self.joints[j].upper))], [j])
+                    self.pos_target[j] = float(np.clip(here[j], self.joints[j].lower, self.joints[j].upper))
+                    if j not in self.faults:
+                        self.backend.write(Mode.POS, [self.pos_target[j]], [j])
                 elif self.modes[j] == Mode.POSD:
                     self.posd_target[j] = self.posd_setpoint[j]
-                elif self.modes[j] == Mode.VEL:
-                    self.command(Mode.VEL, [0.0], [j])
+                elif self.modes[j] in (Mode.VEL, Mode.TORQ):
+                    self._set_mode(j, Mode.POSD)
+            except BackendError as exc:
+                self._warn(f"hold {j}", f"{self.base_key}: joint {j} ({self.names[j]}) cannot hold: {exc}")
+                self.posd_target[j] = self.posd_setpoint[j] = self.pos_target[j] = here[j]
+            self._stream_joints.discard(j)
+
+    def set_reference(self, setting: Setting, j: int, value: Any) -> None:
+        """A profile setting of joint `j` (`pos` moves' reference speed or acceleration), checked."""
+        (j,) = self._joints([j])
+        (val,) = self._values([value], [j])
+        with self._lock:
+            self._refuse([j], "settings")
+            try:
+                self.backend.check_limits(setting, [val], [j])
+                (self.backend.set_ref_speed if setting == Setting.SPEED else self.backend.set_ref_acceleration)(j, val)
+            except BackendError as exc:
+                raise RpcError(f"{self.base_key}: {exc}") from None
+
+    def _set_references(self, setting: Setting, values: Any) -> None:
+        vals = self._values(values, list(range(self.dof)))
+        with self._lock:
+            for j in range(self.dof):     # every value checked before any is set
+                try:
+                    self.backend.check_limits(setting, [vals[j]], [j])
+                except BackendError as exc:
+                    raise RpcError(f"{self.base_key}: {exc}") from None
+            for j, val in enumerate(vals):
+                self.set_reference(setting, j, val)
+
+    def readings(self) -> JointReading:
+        """The back end's reading, refused (naming joint and reason) while any of it is stale."""
+        reading = self.backend.read()
+        if reading.stale:
+            j = min(reading.stale)
+            raise RpcError(f"{self.base_key}: no current reading of joint {j} ({self.names[j]}): {reading.stale[j]}")
+        return reading
 
     # -- RPC vocabulary (TEO's joint-level console, yarp-devices/YARP vocabs) -------------------------
     def _fill_vocabulary(self) -> None:
@@ -456,14 +650,14 @@ class ControlBoard:
         def set_all(mode: Mode):  # noqa: ANN202
             return lambda values: self._ok(self.command(mode, values))
 
-        encs = lambda: self.backend.read().position.tolist()          # noqa: E731
+        encs = lambda: self.readings().position.tolist()              # noqa: E731
+        trqs = lambda: self.readings().torque.tolist()                # noqa: E731
         v.add("get axes", lambda: self.dof, help="number of joints", read=True)
         v.add("get encs", encs, help="joint positions (deg)", read=True)
         v.add("get enc", per_joint(encs), help="joint J position (deg)", args="J", read=True)
-        v.add("get encvs", lambda: self.backend.read().velocity.tolist(), help="joint velocities (deg/s)", read=True)
-        v.add("get trqs", lambda: self.backend.read().torque.tolist(), help="joint torques (N·m)", read=True)
-        v.add("get trq", per_joint(lambda: self.backend.read().torque.tolist()), help="joint J torque (N·m)", args="J",
-              read=True)
+        v.add("get encvs", lambda: self.readings().velocity.tolist(), help="joint velocities (deg/s)", read=True)
+        v.add("get trqs", trqs, help="joint torques (N·m)", read=True)
+        v.add("get trq", per_joint(trqs), help="joint J torque (N·m)", args="J", read=True)
         v.add("get icmd cmds", lambda: [m.value for m in self.modes], help="control modes of all joints", read=True)
         v.add("get icmd cmod", per_joint(lambda: [m.value for m in self.modes]), help="control mode of J", args="J",
               read=True)
@@ -481,13 +675,13 @@ class ControlBoard:
         v.add("set torq ref", set_one(Mode.TORQ), help="torque reference J V (N·m, torq mode)", args=one)
         v.add("set torq refs", set_all(Mode.TORQ), help="torque references for all joints (N·m)", args=all_)
         v.add("get torq refs", lambda: self.torque_ref.tolist(), help="torque references (N·m)", read=True)
-        v.add("set vel", lambda j, s: self._ok(self._ref(self.backend.set_ref_speed, j, s, "ref speed")),
-              help="reference speed of J for pos moves (deg/s)", args=one)
-        v.add("set vels", lambda values: self._ok(self._refs(self.backend.set_ref_speed, values, "ref speed")),
+        v.add("set vel", lambda j, s: self._ok(self.set_reference(Setting.SPEED, j, s)),
+              help="reference speed of J for pos moves (deg/s, up to its max velocity)", args=one)
+        v.add("set vels", lambda values: self._ok(self._set_references(Setting.SPEED, values)),
               help="reference speeds for pos moves (deg/s)", args=all_)
-        v.add("set acc", lambda j, a: self._ok(self._ref(self.backend.set_ref_acceleration, j, a, "ref acceleration")),
-              help="reference acceleration of J (deg/s²)", args=one)
-        v.add("set accs", lambda values: self._ok(self._refs(self.backend.set_ref_acceleration, values, "ref acceleration")),
+        v.add("set acc", lambda j, a: self._ok(self.set_reference(Setting.ACCELERATION, j, a)),
+              help=f"reference acceleration of J (deg/s², up to {ACCELERATION_BOUND:g} × its max velocity)", args=one)
+        v.add("set accs", lambda values: self._ok(self._set_references(Setting.ACCELERATION, values)),
               help="reference accelerations (deg/s²)", args=all_)
         v.add("get done", lambda j: self.motion_done(self._joints([j])[0]), help="pos move of J finished?", args="J",
               read=True)
@@ -499,32 +693,13 @@ class ControlBoard:
               help="soft position limits of J (deg)", args="J", read=True)
         v.add("get vlim", lambda j: [0.0, self.joints[self._joints([j])[0]].max_velocity],
               help="velocity limits of J (deg/s)", args="J", read=True)
-        v.add("get faults", lambda: {str(k): t for k, t in self.backend.faults().items()}, help="faulted joints",
-              read=True)
+        v.add("get faults", lambda: {str(k): t for k, t in self._faults().items()},
+              help="faulted joints and why (latched until 'set icmd cmod J fidl')", read=True)
         v.add("get names", lambda: list(self.names), help="joint names", read=True)
 
     @staticmethod
     def _ok(_: object = None) -> str:
         return "ok"
-
-    def _ref(self, setter, j: int, value: Any, what: str) -> None:  # noqa: ANN001
-        (j,) = self._joints([j])
-        (val,) = self._values([value], [j])
-        if not np.isfinite(val) or val <= 0:
-            raise RpcError(f"{self.base_key}: {what} of joint {j} must be a positive number, got {value!r}")
-        if what == "ref speed" and val > self.joints[j].max_velocity:
-            raise RpcError(f"{self.base_key}: {what} {val:g} of joint {j} ({self.names[j]}) beyond "
-                           f"its max velocity {self.joints[j].max_velocity:g} deg/s")
-        with self._lock:
-            try:
-                setter(j, val)
-            except BackendError as exc:
-                raise RpcError(f"{self.base_key}: {exc}") from None
-
-    def _refs(self, setter, values: Any, what: str) -> None:  # noqa: ANN001
-        vals = self._values(values, list(range(self.dof)))
-        for j, val in enumerate(vals):
-            self._ref(setter, j, val, what)
 
     def _set_modes(self, modes: Any) -> str:
         if not isinstance(modes, list) or len(modes) != self.dof:
@@ -533,9 +708,14 @@ class ControlBoard:
             self.set_mode(j, str(mode))
         return "ok"
 
+    def _faults(self) -> dict[int, str]:
+        """The latched faults and any the back end reports that the next period will latch."""
+        return {**self.backend.faults(), **self.faults}
+
     def status(self) -> dict[str, Any]:
         run = self._run
-        return {"modes": [m.value for m in self.modes], "faults": self.backend.faults(),
+        return {"modes": [m.value for m in self.modes], "faults": self._faults(),
+                "estop": msgspec.structs.asdict(self.estop) if self.estop.engaged else None,
                 "rejected": self.rejected, "watchdog_trips": self.watchdog_trips, "backend": self.backend.kind,
                 "trajectory": None if run is None else msgspec.structs.asdict(run.progress(time.monotonic())),
                 "hardware": self.backend.status()}

@@ -4,7 +4,9 @@ Keys: `<prefix>/hw/<part>/state` (JointState, every update) and `/setpoint` (Joi
 `<prefix>/sim/rpc` (word RPC), `<prefix>/scene/state` (SceneState), `<prefix>/xtion/rgb|depth`
 (Image, from a camera thread), `<prefix>/rollout` and `<prefix>/rollout/<name>` (rollouts on a
 snapshot of the live world; `rollout_worker` serves them without a live world). The world
-advances in real time by whole 1 ms steps; a refused setpoint is counted per part.
+advances in real time by whole 1 ms steps. A setpoint that `SimWorld.command` refuses (non-finite,
+outside a joint's limits, an unknown mode, part or joint) never reaches DART: it is counted per
+part (`status`: rejected) and logged at most once a second.
 """
 from __future__ import annotations
 

@@ -11,6 +11,7 @@ dartpy, OpenCV nor canopen. Modules talk to each other through these only.
 - `rollouts`  rollout request / reply and the pool over workers
 - `planner`   the planner's keys, progress, PlannerClient
 - `agent`     a host's agent: its words, ProcessOutput, AgentClient
+- `estop`     the emergency stop every board obeys: EStop, EStopClient
 """
 from __future__ import annotations
 
@@ -18,7 +19,7 @@ import importlib
 
 import msgspec
 
-INTERFACES = ("board", "cartesian", "sim", "camera", "tracker", "rollouts", "planner", "agent")
+INTERFACES = ("board", "cartesian", "sim", "camera", "tracker", "rollouts", "planner", "agent", "estop")
 
 
 def schemas() -> dict[str, type[msgspec.Struct]]:

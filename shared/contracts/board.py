@@ -9,7 +9,7 @@ with the modes in `HW_MODES`.
 from __future__ import annotations
 
 import enum
-from typing import TYPE_CHECKING, Annotated, Any, Sequence
+from typing import TYPE_CHECKING, Annotated, Any, ClassVar, Sequence
 
 import msgspec
 import numpy as np
@@ -86,6 +86,10 @@ class JointTrajectory(msgspec.Struct, kw_only=True):
     From where the joints are at the request, through `positions[i]` at `times[i]`: linear in
     joint space between points, or cubic Hermite when `velocities` are given (the start taken at
     rest). A first point at time 0 must be where the joints are."""
+    max_bytes: ClassVar[int] = MAX_TRAJECTORY_POINTS * (1 + 2 * 7) * 8 + 64 * 1024
+    """The largest request the board decodes: the most points for 7 joints with positions and
+    velocities (float64), and 64 kB for the rest."""
+
     times: Annotated[np.ndarray, unit("s", "(P,) since the start, strictly increasing, first ≥ 0")]
     positions: Annotated[np.ndarray, unit("deg", "(P, J), J = len(joints) or the part's joints")]
     velocities: Annotated[np.ndarray | None, unit("deg/s", "(P, J); nil: linear between points")] = None

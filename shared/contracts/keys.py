@@ -13,7 +13,8 @@ from dataclasses import dataclass
 from shared.bus.keys import alive_key, join, meta_key, validate_chunk
 
 __all__ = ["KeySpec", "TABLE", "alive_key", "meta_key", "module_rpc", "part_state", "part_command", "part_rpc",
-           "part_trajectory", "cartesian_rpc", "part_speed", "hw_state", "hw_setpoint", "sim_rpc", "scene_state",
+           "part_trajectory", "cartesian_rpc", "estop", "estop_state", "part_speed", "hw_state", "hw_setpoint",
+           "sim_rpc", "scene_state",
            "camera", "rollout", "rollout_worker", "tracker_features", "tracker_debug", "PLANNER_RPC", "PLANNER_PROGRESS", "agent_rpc",
            "agent_events"]
 
@@ -43,6 +44,16 @@ def part_trajectory(prefix: str, part: str) -> str:
 
 def cartesian_rpc(prefix: str, part: str) -> str:
     return join(prefix, part, "CartesianControl", "rpc")
+
+
+def estop(prefix: str) -> str:
+    """`<prefix>/estop`: emergency stop announcements, obeyed by every board under the prefix."""
+    return join(prefix, "estop")
+
+
+def estop_state(prefix: str, part: str) -> str:
+    """`<prefix>/estop/<part>`: the estop state one board obeys; `part` may be `*` (every board)."""
+    return join(prefix, "estop", part)
 
 
 def part_speed(prefix: str, part: str) -> str:
@@ -134,6 +145,10 @@ TABLE: tuple[KeySpec, ...] = (
             "controller_manager", "a whole timed joint trajectory run in the board's loop; answered when it ends"),
     KeySpec("<prefix>/<part>/CartesianControl/rpc", "queryable", "cgda.RpcRequest → cgda.RpcReply",
             "controller_manager", "Cartesian vocabulary: stat, inv, movj, relj, movl, movv, stop, wait, …"),
+    KeySpec("<prefix>/estop", "sub", "cgda.EStop", "controller_manager",
+            "emergency stop: engaged (reason, source) or reset; every board holds and refuses commands until reset"),
+    KeySpec("<prefix>/estop/<part>", "queryable", "cgda.EStopQuery → cgda.EStop", "controller_manager",
+            "the estop state a board obeys: a starting board adopts the newest, so the estop stays latched"),
     KeySpec("<prefix>/hw/<part>/state", "pub", "cgda.JointState", "dart_sim",
             "the hardware's joint state (what a drive reports)"),
     KeySpec("<prefix>/hw/<part>/setpoint", "sub", "cgda.JointCommand", "dart_sim",

@@ -1,17 +1,19 @@
 """The controller manager as a process: on the dart_sim process, and on in-process emulated CAN
-drives; a console in yet another process drives the arm and reads its encoders, and the planner's
-Performer sends it a whole trajectory."""
+drives; a console in yet another process drives the arm and reads its encoders, the planner's
+Performer sends it a whole trajectory, and the simulator is killed and started again under it."""
 from __future__ import annotations
 
 import subprocess
 import sys
 import threading
+import time
 
 import numpy as np
 import pytest
 
 from modules.cgda_planner.features import FeatureMap
 from modules.cgda_planner.performance import PerformanceError, Performer
+from shared.bus import RpcError
 from shared.robot import load_robot
 from tests.support import ROOT, Bus, wait_until
 
@@ -26,8 +28,10 @@ def console(bus: Bus, target: str, *commands: str) -> subprocess.CompletedProces
 
 
 def test_remote_console_drives_the_simulated_arm(bus: Bus) -> None:
-    bus.spawn("-m", "modules.dart_sim", "--scene", "paint_wall", "--no-camera", name="dart_sim", ready_timeout=40)
-    bus.spawn("-m", "modules.controller_manager", "--parts", "leftArm", name="controller_manager", ready_timeout=40)
+    sim = bus.spawn("-m", "modules.dart_sim", "--scene", "paint_wall", "--no-camera", name="dart_sim",
+                    ready_timeout=40)
+    manager = bus.spawn("-m", "modules.controller_manager", "--parts", "leftArm", name="controller_manager",
+                        ready_timeout=40)
     moved = console(bus, "teoSim/leftArm", "set vels (40 40 40 40 40 40)", "set accs (200 200 200 200 200 200)",
                     "set pos 3 25")
     assert moved.returncode == 0, moved.stdout + moved.stderr
@@ -63,6 +67,32 @@ def test_remote_console_drives_the_simulated_arm(bus: Bus) -> None:
     status = client.call("status")
     assert status["trajectory"] is None and status["watchdog_trips"] == 0
     assert client.call("get", "encs")[3] < 20.0
+    # the simulator killed: the part faults, fails readings and refuses commands with the reason;
+    # started again, it stays faulted until fidl and nothing sent meanwhile runs
+    sim.kill()
+    sim.wait()
+    try:
+        client.call("set", "pos", 0, 20.0)          # before the loss is known, or refused: it must never run
+    except RpcError:
+        pass
+    assert wait_until(lambda: len(client.call("get", "faults")) == 6, 5.0, step=0.05)
+    with pytest.raises(RpcError, match="no current reading of joint 0 .*no hardware state"):
+        client.call("get", "encs")
+    with pytest.raises(RpcError, match=r"joint 0 \(FrontalLeftShoulder\) is faulted: no hardware state"):
+        client.call("set", "pos", 0, 20.0)
+    bus.spawn("-m", "modules.dart_sim", "--scene", "paint_wall", "--no-camera", name="dart_sim", ready_timeout=40)
+    assert wait_until(lambda: "no fault on joints" in bus.output(manager), 10.0, step=0.1)
+    time.sleep(1.0)
+    assert abs(client.call("get", "encs")[0]) < 1.0        # the new world's zero: set pos 0 20 never ran
+    assert len(client.call("get", "faults")) == 6
+    log = bus.output(manager)
+    assert log.count("faulted (no hardware state") == 1 and log.count("no fault on joints") == 1, log
+    for j in range(6):
+        assert client.call("set", "icmd", "cmod", j, "fidl") == "ok"
+        assert client.call("set", "icmd", "cmod", j, "pos") == "ok"
+    assert client.call("get", "faults") == {}
+    assert client.call("set", "pos", 0, 5.0) == "ok"
+    assert wait_until(lambda: abs(client.call("get", "encs")[0] - 5.0) < 0.5, 10.0, step=0.1)
 
 
 def test_controller_manager_on_emulated_can_drives(bus: Bus) -> None:

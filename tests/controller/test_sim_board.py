@@ -3,7 +3,6 @@ Zenoh and a real DART world."""
 from __future__ import annotations
 
 import logging
-import threading
 import time
 from collections.abc import Iterator
 from concurrent.futures import Future, ThreadPoolExecutor
@@ -11,53 +10,17 @@ from concurrent.futures import Future, ThreadPoolExecutor
 import numpy as np
 import pytest
 
-from modules.controller_manager.backends import JointReading, make_backend
-from modules.controller_manager.cartesian import CartesianControl
-from modules.controller_manager.control_board import ControlBoard, Controller
+from modules.controller_manager.backends import JointReading
+from modules.controller_manager.control_board import Controller
 from shared.bus import RpcError
 from shared.contracts.board import (BoardClient, JointCommand, JointState, JointTrajectory, TrajectoryProgress,
                                     TrajectoryResult)
 from shared.robot import fk, load_robot, matrix_to_pose
-from tests.controller.hw_sim import SimHardware
+from tests.controller.hw_sim import Rig
 from tests.support import Bus, wait_until
 
 pytestmark = pytest.mark.timeout(60)
 ARM = load_robot("teo").part("leftArm")
-
-
-class Rig:
-    """Simulated hardware + a control board (and Cartesian server) updated at 100 Hz + a client."""
-
-    def __init__(self, bus: Bus) -> None:
-        self.hw = SimHardware(bus.node("hwsim"))
-        node = bus.node("cm")
-        self.board = ControlBoard(node, "teoSim", "leftArm",
-                                  make_backend("sim", ARM.joints, node=node, part="leftArm"))
-        self.board.open()
-        self.cart = CartesianControl(node, "teoSim", ARM, self.board)
-        self.cart.open()
-        self._stop = threading.Event()
-        self._thread = threading.Thread(target=self._loop, daemon=True)
-        self._thread.start()
-        self.client_node = bus.node("console")
-        self.rpc = self.client_node.client("teoSim/leftArm/rpc", timeout=5.0)
-        self.cartesian = self.client_node.client("teoSim/leftArm/CartesianControl/rpc", timeout=10.0)
-
-    def _loop(self) -> None:
-        while not self._stop.wait(0.01):
-            self.board.update()
-
-    def hw_values(self, mode: str) -> np.ndarray:
-        """Every value the hardware received in `mode` (hw mode names: pos, vel, torq)."""
-        vals = [np.asarray(c.values, float) for p, c in self.hw.setpoints if c.mode == mode]
-        return np.concatenate(vals) if vals else np.zeros(0)
-
-    def close(self) -> None:
-        self.cart.close()
-        self._stop.set()
-        self._thread.join(timeout=2.0)
-        self.board.close()
-        self.hw.close()
 
 
 @pytest.fixture

@@ -7,10 +7,17 @@ one part (`for_part`), wiring what it needs from its parameters; conversion to d
 lives inside each back end. Every back end refuses (raises) commands outside a joint's limits
 or addressed to a faulted joint, so nothing out of range reaches a motor even if a caller
 forgets to check.
+
+`check_limits` is the one check of every reference and profile setting (positions, velocities,
+torques, reference speeds and accelerations): the control board runs it on every path (RPC, the
+command stream, Cartesian motions, controllers' torques) before a value reaches its state, and
+`write` runs it again before anything reaches the hardware. Non-finite or out-of-range values
+are refused with the joint and the value named, never clamped.
 """
 from __future__ import annotations
 
 import contextlib
+import enum
 from abc import ABC, abstractmethod
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -23,6 +30,23 @@ from shared.robot.model import Joint, Part
 
 if TYPE_CHECKING:
     from shared.bus import Node
+
+
+ACCELERATION_BOUND = 20.0
+"""1/s: a joint's reference acceleration may be at most this many times its max velocity, i.e.
+from rest to top speed in 50 ms (1000 deg/s² on TEO's 50 deg/s joints). The robot file gives no
+acceleration limit (TEO's drive defaults only set `refAcceleration 10`), so this documented bound
+keeps a typo such as `set acc 0 1e12` from reaching a drive's profile."""
+
+
+class Setting(enum.StrEnum):
+    """The profile settings of `pos` moves, checked like references."""
+    SPEED = "ref speed"                 # deg/s, in (0, max_velocity]
+    ACCELERATION = "ref acceleration"   # deg/s², in (0, ACCELERATION_BOUND · max_velocity]
+
+
+_UNITS = {Mode.POS: "deg", Mode.POSD: "deg", Mode.VEL: "deg/s", Mode.TORQ: "N·m", Setting.SPEED: "deg/s",
+          Setting.ACCELERATION: "deg/s²"}
 
 
 class BackendError(RuntimeError):
@@ -46,6 +70,7 @@ class JointReading:
     modes: list[Mode]
     stamp: float
     faults: dict[int, str] = field(default_factory=dict)
+    stale: dict[int, str] = field(default_factory=dict)   # joints whose values are not current, and why
 
 
 @dataclass(frozen=True)
@@ -71,6 +96,7 @@ class Backend(ABC):
         self.lower = np.array([j.lower for j in self.joints], dtype=float)
         self.upper = np.array([j.upper for j in self.joints], dtype=float)
         self.max_velocity = np.array([j.max_velocity for j in self.joints], dtype=float)
+        self.max_acceleration = ACCELERATION_BOUND * self.max_velocity
 
     @classmethod
     @abstractmethod
@@ -108,6 +134,11 @@ class Backend(ABC):
     def update(self) -> None:
         """Called every control period; back ends that generate motion themselves do it here."""
 
+    def quick_stop(self, joints: list[int]) -> None:
+        """Stop `joints` as fast as the hardware can (CiA 402 quick stop on drives). By default
+        nothing: the board holds the joints itself right after, which is the stop a back end
+        without a quick-stop function gets."""
+
     @abstractmethod
     def faults(self) -> dict[int, str]:
         """Faulted joints and why; commands to them are refused until cleared."""
@@ -130,28 +161,32 @@ class Backend(ABC):
         for j in idx:
             if not 0 <= j < self.dof:
                 raise BackendError(f"joint {j} out of range 0..{self.dof - 1}")
-        if not np.all(np.isfinite(vals)):
-            raise LimitError(f"non-finite value in {vals.tolist()}")
+        self.check_limits(Mode(mode), vals, idx)
         faulted = self.faults()
         for j in idx:
             if j in faulted:
                 raise FaultError(f"joint {j} ({self.joints[j].name}) is faulted: {faulted[j]}")
-        self.check_limits(mode, vals, idx)
         self._write(Mode(mode), vals, idx)
 
-    def check_limits(self, mode: Mode, values: np.ndarray, joints: list[int]) -> None:
-        """Raise LimitError for a position outside [lower, upper], a speed above max_velocity or a
-        torque above max_torque."""
-        for v, j in zip(values, joints):
+    def check_limits(self, what: Mode | Setting, values: Sequence[float] | np.ndarray, joints: list[int]) -> None:
+        """Raise LimitError, naming joint and value, for a non-finite value, a position outside
+        [lower, upper], a velocity or reference speed above max_velocity, a torque above
+        max_torque, or a reference speed or acceleration that is not positive or beyond its bound."""
+        for v, j in zip(np.asarray(values, dtype=float).reshape(-1), joints):
             joint = self.joints[j]
-            if mode in (Mode.POS, Mode.POSD) and not joint.within(v):
-                raise LimitError(f"joint {j} ({joint.name}): {v:g} deg outside "
-                                 f"[{joint.lower:g}, {joint.upper:g}]")
-            if mode == Mode.VEL and abs(v) > joint.max_velocity:
-                raise LimitError(f"joint {j} ({joint.name}): {v:g} deg/s beyond "
-                                 f"±{joint.max_velocity:g}")
-            if mode == Mode.TORQ and joint.max_torque > 0 and abs(v) > joint.max_torque:
-                raise LimitError(f"joint {j} ({joint.name}): {v:g} N·m beyond ±{joint.max_torque:g}")
+            name = f"joint {j} ({joint.name}): {what.value}"
+            if not np.isfinite(v):
+                raise LimitError(f"{name} {v} is not a finite number")
+            if what in (Mode.POS, Mode.POSD) and not joint.within(v):
+                raise LimitError(f"{name} {v:g} deg outside [{joint.lower:g}, {joint.upper:g}]")
+            if what == Mode.VEL and abs(v) > joint.max_velocity:
+                raise LimitError(f"{name} {v:g} deg/s beyond ±{joint.max_velocity:g}")
+            if what == Mode.TORQ and joint.max_torque > 0 and abs(v) > joint.max_torque:
+                raise LimitError(f"{name} {v:g} N·m beyond ±{joint.max_torque:g}")
+            if what in (Setting.SPEED, Setting.ACCELERATION):
+                bound = joint.max_velocity if what == Setting.SPEED else self.max_acceleration[j]
+                if not 0 < v <= bound:
+                    raise LimitError(f"{name} {v:g} {_UNITS[what]} outside (0, {bound:g}]")
 
     def __enter__(self) -> Backend:
         self.open()

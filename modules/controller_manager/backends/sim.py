@@ -4,8 +4,12 @@ The simulator offers what a drive offers: a position servo (`pos`, velocity-boun
 and torque. This back end maps the control-board modes onto them: `posd` → servo setpoints as
 given; `pos` → a trapezoidal profile (reference speed and acceleration) generated here and sent
 as servo setpoints every `update()`, as a drive's profile-position mode would; `vel` and `torq`
-→ the same simulator modes; `idl` → zero torque. The hardware state is faulted when it goes
-stale (simulator gone or paused) for more than `state_timeout`.
+→ the same simulator modes; `idl` → zero torque. The hardware is lost (every joint faulted, its
+readings stale) when its state has not come for more than `state_timeout` (the simulator killed or
+paused); meanwhile the profiles stand still and nothing is sent, and when the state comes back
+the profiles start from where the joints are then, so nothing planned before the loss moves the
+arm. A stall of this process itself is not taken for a loss (as the CAN back end's heartbeat
+check does). `set_mode(j, idl)` is the recovery: it needs the state to be coming again.
 """
 from __future__ import annotations
 
@@ -15,7 +19,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from modules.controller_manager.backends.base import Backend, BackendError, JointReading, PartContext
+from modules.controller_manager.backends.base import Backend, BackendError, JointReading, PartContext, Setting
 from shared.robot.profile import trapezoid_step
 from shared.bus import Node
 from shared.contracts import keys
@@ -27,12 +31,14 @@ HW_MODE = {Mode.POS: Mode.POS, Mode.POSD: Mode.POS, Mode.VEL: Mode.VEL, Mode.TOR
 
 
 class SimBackend(Backend):
-    """One part of the simulated robot, reached over the bus."""
+    """One part of the simulated robot, reached over the bus. `state_timeout` (s) is long enough that
+    a simulator stalled by a loaded machine only pauses a trajectory (the board's `stale`), and short
+    enough that a killed one is a loss within a couple of seconds."""
 
     kind = "sim"
 
     def __init__(self, joints: Sequence[Joint], node: Node, part: str, prefix: str = "teoSim",
-                 ref_speed: float = 10.0, ref_acceleration: float = 10.0, state_timeout: float = 0.5,
+                 ref_speed: float = 10.0, ref_acceleration: float = 10.0, state_timeout: float = 1.5,
                  open_timeout: float = 10.0) -> None:
         super().__init__(joints)
         self.node, self.part = node, part
@@ -47,6 +53,8 @@ class SimBackend(Backend):
         self._profile_target = np.zeros(self.dof)
         self._last_update = time.monotonic()
         self._received_at = 0.0
+        self._judge_after = 0.0       # no loss judged before (this process stalled until just now)
+        self._lost = False
         self._sub = None
         self._pub = None
 
@@ -90,7 +98,8 @@ class SimBackend(Backend):
         return JointReading(position=np.asarray(s.position, float),
                             velocity=np.asarray(s.velocity, float) if len(s.velocity) == self.dof else zeros,
                             torque=np.asarray(s.torque, float) if len(s.torque) == self.dof else zeros,
-                            modes=list(self.modes), stamp=s.stamp, faults=self.faults())
+                            modes=list(self.modes), stamp=s.stamp, faults=(faults := self.faults()),
+                            stale=faults)
 
     def set_mode(self, j: int, mode: Mode) -> None:
         mode = Mode(mode)
@@ -117,8 +126,21 @@ class SimBackend(Backend):
     def update(self) -> None:
         """Advance the `pos`-mode profiles and send their servo setpoints."""
         now = time.monotonic()
+        if now - self._last_update > self.state_timeout / 2:      # this process stalled, not the hardware
+            self._judge_after = now + self.state_timeout
         dt, self._last_update = min(now - self._last_update, 0.1), now
+        lost = bool(self.faults())
         with self._lock:
+            if lost:                           # the profiles stand still: nothing runs on after the loss
+                self._profile_target[:] = self._profile_pos
+                self._profile_vel[:] = 0.0
+                self._lost = True
+                return
+            if self._lost:                     # back: start again from where the joints are now
+                self._profile_pos = np.asarray(self._state().position, float).copy()
+                self._profile_target = self._profile_pos.copy()
+                self._profile_vel[:] = 0.0
+                self._lost = False
             active = [j for j, m in enumerate(self.modes) if m == Mode.POS]
             if not active:
                 return
@@ -126,8 +148,7 @@ class SimBackend(Backend):
                                       self.ref_speed, self.ref_acceleration, dt)
             self._profile_pos[active], self._profile_vel[active] = pos[active], vel[active]
             values = self._profile_pos[active].copy()
-        if not self.faults():
-            self._send("pos", values, active)
+        self._send("pos", values, active)
 
     def _send(self, hw_mode: Mode, values: Sequence[float] | np.ndarray, joints: list[int]) -> None:
         if self._pub is None:
@@ -136,14 +157,17 @@ class SimBackend(Backend):
                                        stamp=time.time()))
 
     def set_ref_speed(self, j: int, speed: float) -> None:
-        self.ref_speed[j] = min(abs(speed), self.joints[j].max_velocity)
+        self.check_limits(Setting.SPEED, [speed], [j])
+        self.ref_speed[j] = speed
 
     def set_ref_acceleration(self, j: int, acceleration: float) -> None:
-        self.ref_acceleration[j] = abs(acceleration)
+        self.check_limits(Setting.ACCELERATION, [acceleration], [j])
+        self.ref_acceleration[j] = acceleration
 
     def faults(self) -> dict[int, str]:
-        age = time.monotonic() - self._received_at
-        if self._received_at and age > self.state_timeout:
+        now = time.monotonic()
+        age = now - self._received_at
+        if self._received_at and age > self.state_timeout and now >= self._judge_after:
             return {j: f"no hardware state on {self.state_key} for {age:.2f} s" for j in range(self.dof)}
         return {}
 
