@@ -12,6 +12,7 @@ at the board's first refusal.
 from __future__ import annotations
 
 import dataclasses
+import math
 import threading
 import time
 from typing import Any
@@ -221,11 +222,17 @@ class CartesianControl:
     def status(self) -> dict[str, Any]:
         return {"state": self.state, "params": dict(self.params), "tool": matrix_to_pose(self._tool).tolist()}
 
-    def wait(self, timeout: float = 0.0) -> str:
-        deadline = time.monotonic() + float(timeout) if timeout else None
+    def wait(self, timeout: Any = 0.0) -> str:
+        try:
+            timeout = float(timeout)
+        except (TypeError, ValueError):
+            timeout = math.nan
+        if not 0 <= timeout < math.inf:
+            raise RpcError(f"{self.key}: wait takes seconds (a number ≥ 0; 0 waits as long as it moves)")
+        deadline = time.monotonic() + timeout if timeout else None
         while self._busy():
             if deadline is not None and time.monotonic() > deadline:
-                raise RpcError(f"{self.key}: still moving ({self.state}) after {float(timeout):g} s")
+                raise RpcError(f"{self.key}: still moving ({self.state}) after {timeout:g} s")
             time.sleep(float(self.params["cpwp"]))
         return "ok"
 
@@ -233,12 +240,12 @@ class CartesianControl:
         self._tool = self._pose(words)
 
     def get(self, key: str) -> Any:
-        if key not in self.params:
+        if not isinstance(key, str) or key not in self.params:
             raise RpcError(f"{self.key}: unknown parameter {key!r}; known: {', '.join(self.params)}")
         return self.params[key]
 
     def set(self, key: str, value: Any) -> None:
-        if key not in self.params:
+        if not isinstance(key, str) or key not in self.params:
             raise RpcError(f"{self.key}: unknown parameter {key!r}; known: {', '.join(self.params)}")
         if key == "cpf":
             if value not in FRAMES:

@@ -666,7 +666,7 @@ class ControlBoard:
         v.add("set icmd cmds", self._set_modes, help="one mode per joint", args="(M0 M1 …)")
         v.add("set pos", set_one(Mode.POS), help="move joint J to V deg (pos mode, ref speed/accel)", args=one)
         v.add("set poss", set_all(Mode.POS), help="move all joints (deg, pos mode)", args=all_)
-        v.add("set rel", lambda j, dv: self._ok(self.command(Mode.POS, [self.pos_target[self._joints([j])[0]] + float(dv)], [j])),
+        v.add("set rel", lambda j, dv: self._ok(self.command(Mode.POS, [self.pos_target[self._joints([j])[0]] + self._values([dv], [j])[0]], [j])),
               help="move joint J by V deg (pos mode)", args=one)
         v.add("set posd", set_one(Mode.POSD), help="position direct: joint J to V deg (posd mode)", args=one)
         v.add("set posds", set_all(Mode.POSD), help="position direct for all joints (deg)", args=all_)

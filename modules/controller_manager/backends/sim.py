@@ -13,6 +13,7 @@ check does). `set_mode(j, idl)` is the recovery: it needs the state to be coming
 """
 from __future__ import annotations
 
+import logging
 import threading
 import time
 from collections.abc import Sequence
@@ -22,9 +23,12 @@ import numpy as np
 from modules.controller_manager.backends.base import Backend, BackendError, JointReading, PartContext, Setting
 from shared.robot.profile import trapezoid_step
 from shared.bus import Node
+from shared.bus.node import BurstLog
 from shared.contracts import keys
 from shared.contracts.board import JointCommand, JointState, Mode
 from shared.robot.model import Joint
+
+log = logging.getLogger(__name__)
 
 HW_MODE = {Mode.POS: Mode.POS, Mode.POSD: Mode.POS, Mode.VEL: Mode.VEL, Mode.TORQ: Mode.TORQ, Mode.IDL: Mode.TORQ}
 """The hardware mode (one of HW_MODES) each board mode is built on."""
@@ -53,6 +57,9 @@ class SimBackend(Backend):
         self._profile_target = np.zeros(self.dof)
         self._last_update = time.monotonic()
         self._received_at = 0.0
+        self._valid: JointState | None = None      # the newest well-formed hardware state
+        self.rejected_states = 0
+        self._warn = BurstLog(log)
         self._judge_after = 0.0       # no loss judged before (this process stalled until just now)
         self._lost = False
         self._sub = None
@@ -68,29 +75,41 @@ class SimBackend(Backend):
         self._sub = self.node.subscriber(self.state_key, JointState, depth=1, on_message=self._on_state)
         self._pub = self.node.publisher(self.setpoint_key, JointCommand, latched=False)
         deadline = time.monotonic() + self.open_timeout
-        while self._sub.latest() is None:
+        while self._valid is None:
             if time.monotonic() > deadline:
                 raise BackendError(f"no hardware state on {self.state_key} within {self.open_timeout:g} s "
                                    "(is the simulator running with this prefix and namespace?)")
             time.sleep(0.01)
         self._pub.wait_matching(self.open_timeout)
-        state = self._sub.latest()
-        if len(state.position) != self.dof:
-            raise BackendError(f"{self.state_key} has {len(state.position)} joints, the robot file {self.dof}")
+        state = self._valid
         with self._lock:
-            self._profile_pos = np.asarray(state.position, float).copy()
+            self._profile_pos = np.clip(np.asarray(state.position, float), self.lower, self.upper)
             self._profile_target = self._profile_pos.copy()
         self._send("pos", self._profile_pos, list(range(self.dof)))
 
     def _on_state(self, state: JointState) -> None:
-        if len(state.position) == self.dof and np.all(np.isfinite(state.position)):
-            self._received_at = time.monotonic()
+        """Keeps the newest state that is one finite value per joint (velocities and torques may be
+        absent); anything else is counted and logged, never read, so a wrong or spoofed sample can
+        neither crash the board nor reach its state stream."""
+        if why := self._invalid(state):
+            self.rejected_states += 1
+            self._warn(f"{self.state_key}: ignored a hardware state: {why} [{self.rejected_states} so far]")
+            return
+        self._valid, self._received_at = state, time.monotonic()
+
+    def _invalid(self, state: JointState) -> str | None:
+        for name in ("position", "velocity", "torque"):
+            values = np.asarray(getattr(state, name))
+            if values.ndim != 1 or len(values) not in ((self.dof,) if name == "position" else (0, self.dof)):
+                return f"{name} of shape {values.shape} for {self.dof} joints"
+            if not np.issubdtype(values.dtype, np.number) or not np.all(np.isfinite(values)):
+                return f"{name} {values.tolist()} is not finite numbers"
+        return None
 
     def _state(self) -> JointState:
-        state = self._sub.latest() if self._sub else None
-        if state is None:
+        if self._valid is None:
             raise BackendError(f"{self.state_key}: back end not open")
-        return state
+        return self._valid
 
     def read(self) -> JointReading:
         s = self._state()
@@ -103,7 +122,7 @@ class SimBackend(Backend):
 
     def set_mode(self, j: int, mode: Mode) -> None:
         mode = Mode(mode)
-        here = float(self._state().position[j])
+        here = float(np.clip(self._state().position[j], self.lower[j], self.upper[j]))   # a hold, inside the limits
         with self._lock:
             self.modes[j] = mode
             self._profile_pos[j] = self._profile_target[j] = here
@@ -137,7 +156,7 @@ class SimBackend(Backend):
                 self._lost = True
                 return
             if self._lost:                     # back: start again from where the joints are now
-                self._profile_pos = np.asarray(self._state().position, float).copy()
+                self._profile_pos = np.clip(np.asarray(self._state().position, float), self.lower, self.upper)
                 self._profile_target = self._profile_pos.copy()
                 self._profile_vel[:] = 0.0
                 self._lost = False
@@ -153,6 +172,7 @@ class SimBackend(Backend):
     def _send(self, hw_mode: Mode, values: Sequence[float] | np.ndarray, joints: list[int]) -> None:
         if self._pub is None:
             raise BackendError(f"{self.setpoint_key}: back end not open")
+        self.check_limits(Mode(hw_mode), values, joints)          # the last guard before the hardware
         self._pub.put(JointCommand(mode=hw_mode, values=np.asarray(values, float), joints=joints,
                                        stamp=time.time()))
 
@@ -163,6 +183,9 @@ class SimBackend(Backend):
     def set_ref_acceleration(self, j: int, acceleration: float) -> None:
         self.check_limits(Setting.ACCELERATION, [acceleration], [j])
         self.ref_acceleration[j] = acceleration
+
+    def status(self) -> dict[str, object]:
+        return {"hardware_states_rejected": self.rejected_states}
 
     def faults(self) -> dict[int, str]:
         now = time.monotonic()
