@@ -52,4 +52,7 @@ modules:
             "options={\"restarts\": 6, \"max_evaluations\": 5000}"]
       exit: true
     ready: {timeout: 30}
+    restart: on-abnormal        # killed (SIGKILL, OOM): started again, it resumes from its checkpoint; a job's
+    max_restarts: 3             # own exit code (0 met, 3 not met, 1 failed) is the app's result, not restarted
+    restart_window: 600
     stop_timeout: 10

@@ -61,4 +61,7 @@ modules:
              "action=PAINT features=painted,painted_Y,painted_Z epsilon=8"]
       exit: true
     ready: {timeout: 30}
+    restart: on-abnormal        # killed (SIGKILL, OOM): started again, it resumes from its checkpoint; a job's
+    max_restarts: 3             # own exit code (0 met, 3 not met, 1 failed) is the app's result, not restarted
+    restart_window: 600
     stop_timeout: 10

@@ -30,6 +30,13 @@ from .rollouts import SimRollouts
 EXIT_OK, EXIT_FAILED, EXIT_NOT_MET = 0, 1, 3
 
 
+def summary_exit_code(summary: dict[str, Any]) -> int:
+    """A finished job's exit code, read from its summary: failed performing, criterion met or not."""
+    if "performance_error" in summary:
+        return EXIT_FAILED
+    return EXIT_OK if summary["success"] else EXIT_NOT_MET
+
+
 class RequestError(ValueError):
     """An `execute` request that cannot run; the message names the option."""
 
@@ -156,8 +163,10 @@ class Job:
     def _progress(self, p: Progress) -> None:
         if self.cancel.is_set():
             raise Cancelled()
+        # a text of its own, so "point k/N decided" is said once, when the checkpoint holds point k
         self._set(point=p.point, points=p.points, generation=p.generation, evaluations=p.evaluations,
-                  best_fitness=p.best_fitness)
+                  best_fitness=p.best_fitness,
+                  text="evolving" if self.request.strategy == "full" else f"evolving point {p.point + 1}/{p.points}")
 
     def _run(self) -> None:
         r, t0, t_started = self.request, time.perf_counter(), time.time()
@@ -227,7 +236,7 @@ class Job:
             self._set(state="failed", exit_code=EXIT_FAILED, text=f"{performance_error}; the evolution's report is "
                                                                   f"in {self.folder.path.resolve()}")
             return
-        self._set(state="done", exit_code=EXIT_OK if summary["success"] else EXIT_NOT_MET,
+        self._set(state="done", exit_code=summary_exit_code(summary),
                   text=f"{'success' if summary['success'] else 'criterion not met'}: {summary['criterion']} "
                        f"({summary['evaluations']} evaluations, max error {summary['max_error']:.3g}); "
                        f"report in {self.folder.path.resolve()}")

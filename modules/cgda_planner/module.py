@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import shlex
 import threading
 import time
@@ -44,7 +45,7 @@ from shared.scene import load_scene
 
 from . import demonstrations
 from .features import FeatureError, FeatureMap
-from .job import EXIT_FAILED, EXIT_NOT_MET, EXIT_OK, ExecuteRequest, Job, JobState, RequestError
+from .job import EXIT_FAILED, EXIT_NOT_MET, EXIT_OK, ExecuteRequest, Job, JobState, RequestError, summary_exit_code
 from .report import RunFolder, RunFolderError
 
 def demonstration_files(sources: list[Any]) -> list[Path]:
@@ -134,7 +135,11 @@ class Planner(Module):
                     self._learn_demos(args, features, request.action)
             self._queue = [self._checked(request) for request, _ in jobs]
             self._total = len(self._queue)
-            self._start(self._queue.pop(0))
+            self._ended = self._ended_before_restart()
+            if self._queue:
+                self._start(self._queue.pop(0))
+            else:
+                self._end_if_done()
         elif args.resume and (unfinished := RunFolder.unfinished(self.runs)):
             folder = unfinished[-1]
             self._start(ExecuteRequest.parse(folder.request()), folder)
@@ -295,6 +300,35 @@ class Planner(Module):
                       request.strategy, request.optimizer, request.arm, list(request.joints), request.seed)
         return job
 
+    def _ended_before_restart(self) -> list[JobState]:
+        """After a restart by the supervisor (same `CGDA_APP`, the run folder's app file): the start's jobs
+        that already wrote their summary in this app run are taken off the queue with their exit codes,
+        so the restarted planner carries on with the next one (the unfinished one resumes from its
+        checkpoint) and ends with the code the whole sequence gives. Without a supervisor, none."""
+        app = os.environ.get("CGDA_APP")
+        if app is None:
+            return []
+        finished = []
+        for summary_file in sorted(self.runs.glob("*/summary.json"), key=lambda p: p.stat().st_mtime):
+            try:
+                summary = json.loads(summary_file.read_text())
+            except (OSError, json.JSONDecodeError):
+                continue
+            if isinstance(summary, dict) and summary.get("provenance", {}).get("app") == app:
+                finished.append((RunFolder(summary_file.parent), summary))
+        ended = []
+        for folder, summary in finished:
+            request = next((r for r in self._queue if self._same(folder, r)), None)
+            if request is not None:
+                self._queue.remove(request)
+                code = summary_exit_code(summary)
+                ended.append(JobState(state="done", point=summary["points"], points=summary["points"],
+                                      evaluations=summary["evaluations"], exit_code=code,
+                                      text=f"ended before this planner's restart, exit code {code}"))
+                self.log.info("job %s ended before this planner's restart (exit code %d): not run again",
+                              folder.path.name, code)
+        return ended
+
     @staticmethod
     def _same(folder: RunFolder, request: ExecuteRequest) -> bool:
         try:
@@ -306,10 +340,16 @@ class Planner(Module):
         state = job.run()
         with self._lock:
             self._ended.append(state)
-            ended, more = list(self._ended), bool(self._queue)
+            ended = len(self._ended)
         log = self.log.info if state.state == "done" else self.log.error
-        of = f" ({len(ended)} of {self._total})" if self._total > 1 else ""
+        of = f" ({ended} of {self._total})" if self._total > 1 else ""
         log("job %s%s %s: %s", job.folder.path.name, of, state.state, state.text)
+        self._end_if_done()
+
+    def _end_if_done(self) -> None:
+        """With `--exit`, once no job is left: the exit code of every job that ended, and stop."""
+        with self._lock:
+            ended, more = list(self._ended), bool(self._queue)
         if self.args.exit and not more:
             codes = [EXIT_FAILED if s.exit_code is None else s.exit_code for s in ended]
             self.exit_code = (EXIT_OK if all(c == EXIT_OK for c in codes)

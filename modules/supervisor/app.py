@@ -11,6 +11,7 @@ import graphlib
 import importlib.util
 import re
 import shutil
+import signal
 import sys
 from collections.abc import Callable
 from pathlib import Path
@@ -21,19 +22,22 @@ from pydantic_core import ErrorDetails
 
 from shared.bus import validate_chunk, validate_key
 from shared.bus.settings import DEFAULT_ROUTER
+from shared.contracts.supervisor import SUPERVISOR_NAME, GiveUp
 from shared.launch import Overrides, apply_overrides
 from shared.yamlfile import YamlFileError, describe, problem, read_yaml, validate
 
-SUPERVISOR_NAME = "supervisor"
-"""The supervisor's own module name: presence `@alive/supervisor`, RPC `supervisor/rpc`."""
 RESERVED_PARAMETERS = {"name": "the module id is its name",
                        "prefix": "use the module's `prefix` field",
                        "connect": "the supervisor connects every module to its router",
                        "listen": "the supervisor sets it", "namespace": "set it in `zenoh.namespace`"}
+CLEAN_SIGNALS = frozenset({signal.SIGHUP, signal.SIGINT, signal.SIGTERM, signal.SIGPIPE})
+"""Signals that ask a process to end (systemd's clean ones): `on-abnormal` does not restart after them."""
 _ENDPOINT = re.compile(r"^[a-z][a-z0-9-]*/\S+:(\d+)$")
 _ENV_NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 _RUST_WHERE = re.compile(r" at \S+\.rs:\d+\.?")   # zenoh's source location in its messages
 _PACKAGE = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*(\.[A-Za-z_][A-Za-z0-9_]*)*$")
+BACKOFF_MAX = 30.0
+"""Longest restart delay (s); a module that ran longer than this before failing starts the ladder again."""
 ID = "id"
 """Modules are named by their id in field paths: `modules.sim.restart`, not `modules[2].restart`."""
 
@@ -108,9 +112,18 @@ class ModuleSpec(_Strict):
         "ready: spawned once every module of `needs` is ready; early: spawned with the app, imports "
         "while its needs start and runs once they are ready (a `module` only; see modules/supervisor/gate.py)"))
     ready: Ready = Field(default_factory=Ready)
-    restart: Literal["never", "on-failure", "always"] = "never"
-    max_restarts: NonNegativeInt = 5
+    restart: Literal["never", "on-failure", "on-abnormal", "always"] = Field("never", description=(
+        "when an exit is restarted: on-failure on a non-zero code or a signal; on-abnormal on a signal only "
+        "(SIGKILL, SIGSEGV; not SIGINT, SIGTERM, SIGHUP, SIGPIPE), so a job's own exit code is its result"))
+    max_restarts: NonNegativeInt = Field(5, description="restarts allowed within `restart_window` (systemd's "
+                                                       "StartLimitBurst); one more failure gives up")
+    restart_window: PositiveFloat = Field(60.0, description=(
+        "seconds of the sliding window `max_restarts` counts in (systemd's StartLimitIntervalSec): failures "
+        "spaced wider than this never spend the budget"))
     backoff: PositiveFloat = Field(0.5, description="first restart delay (s), doubled on each quick failure")
+    on_give_up: GiveUp = Field("stop-app", description=(
+        "when the budget is spent: stop-app ends the app with a non-zero code; mark-failed leaves the module "
+        "failed (logged, in `status`, its dependents marked) and the app goes on"))
     env: dict[Annotated[str, AfterValidator(_env_name)], Scalar] = Field(default_factory=dict)
     stop_timeout: PositiveFloat = Field(5.0, description="seconds allowed to each of SIGINT and SIGTERM")
     host: HostId | None = Field(None, description="a host of `hosts`: started there by its agent; default this one")
@@ -122,6 +135,17 @@ class ModuleSpec(_Strict):
         if self.spawn == "early" and self.module is None:
             raise ValueError("spawn: early is for a `module` (its imports run while it waits); not a `command`")
         return self
+
+    def backoff_delays(self) -> list[float]:
+        """The delays before restarts 1..max_restarts when each run fails at once: the ladder the
+        supervisor climbs (doubling from `backoff`, at most BACKOFF_MAX)."""
+        return [min(self.backoff * 2 ** k, BACKOFF_MAX) for k in range(self.max_restarts)]
+
+    def wants_restart(self, returncode: int) -> bool:
+        """Whether `restart` asks for a restart after an exit with `returncode` (-N: signal N)."""
+        if self.restart == "on-abnormal":
+            return returncode < 0 and -returncode not in CLEAN_SIGNALS
+        return self.restart == "always" or (self.restart == "on-failure" and returncode != 0)
 
     def argv(self, python: str = sys.executable) -> list[str]:
         """The command line this module is started with; `python` stands for the interpreter
@@ -223,7 +247,7 @@ def check_app(tree: Any, path: Path) -> App:
     """An app tree (from `read_app`) checked; problems name `path`, the line and the field."""
     app = validate(App, tree, path, AppError, item_key=ID, message=_message)
     where: Where = functools.partial(problem, path, tree, item_key=ID)
-    problems = _check_graph(app, where) + _check_programs(app, where)
+    problems = _check_graph(app, where) + _check_programs(app, where) + _check_restarts(app, where)
     if app.zenoh.config is not None:
         config = app.zenoh.config if app.zenoh.config.is_absolute() else path.parent / app.zenoh.config
         if not config.is_file():
@@ -257,6 +281,20 @@ def _check_graph(app: App, where: Where) -> list[str]:
             cycle = exc.args[1][::-1]      # graphlib lists dependencies first; we say who needs whom
             first = [m.id for m in app.modules].index(cycle[0])
             problems.append(where(("modules", first, "needs"), f"dependency cycle: {' needs '.join(cycle)}"))
+    return problems
+
+
+def _check_restarts(app: App, where: Where) -> list[str]:
+    """A budget the backoff alone can never spend is refused: if the delays between the first and the
+    last of `max_restarts` restarts span the window, the oldest restart has left it before the last
+    failure, so the module would be restarted for ever (as systemd's StartLimitBurst with a long RestartSec)."""
+    problems = []
+    for i, m in enumerate(app.modules):
+        span = sum(m.backoff_delays()[1:])
+        if m.restart != "never" and span >= m.restart_window:
+            problems.append(where(("modules", i, "restart_window"), (
+                f"{m.restart_window:g} s cannot hold {m.max_restarts} restarts whose backoff alone spaces them over "
+                f"{span:g} s: the budget would never be spent; widen restart_window or lower max_restarts/backoff")))
     return problems
 
 

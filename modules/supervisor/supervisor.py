@@ -15,25 +15,27 @@ import signal
 import sys
 import threading
 import time
-from dataclasses import dataclass, replace
+from collections import deque
+from dataclasses import dataclass, field, replace
 from functools import partial
 from pathlib import Path
 from typing import Any, TextIO
 
+import msgspec
 import psutil
 import zenoh
 import zenoh.ext as zext
 
-from modules.supervisor.app import SUPERVISOR_NAME, App, ModuleSpec
+from modules.supervisor.app import BACKOFF_MAX, App, ModuleSpec
 from modules.supervisor.gate import gate_key
 from modules.supervisor.process import Console, ManagedProcess, become_subreaper, end_processes
 from modules.supervisor.remote import AgentLink, RemoteProcess
 from shared.bus import BusSettings, Node, Presence, RpcError, Vocabulary
 from shared.contracts import keys
+from shared.contracts.supervisor import ACTIVE, SUPERVISOR_NAME, AppStatus, ModuleStatus, State
 
-BACKOFF_MAX = 30.0
-"""Longest restart delay (s); a module that ran longer than this before failing starts the ladder again."""
-_ACTIVE = ("starting", "running", "backoff", "stopping")
+EXIT_GAVE_UP = 1
+"""The app's exit code when `on_give_up: stop-app` ends it for a module other than `main`."""
 
 
 class StartError(RuntimeError):
@@ -47,11 +49,21 @@ class Child:
     env: dict[str, str]
     log_file: Path
     proc: ManagedProcess | RemoteProcess | None = None
-    state: str = "pending"          # pending, starting, running, backoff, stopping, stopped, exited, failed
+    state: State = "pending"
     restarts: int = 0
     last_exit: int | None = None
     delay: float = 0.0
     restart_at: float | None = None
+    policy_restarts: deque[float] = field(init=False)   # when the last max_restarts policy restarts were decided
+    gave_up: str | None = None
+
+    def __post_init__(self) -> None:
+        self.policy_restarts = deque(maxlen=self.spec.max_restarts)
+
+    def in_window(self, now: float) -> int:
+        """Policy restarts within the last `restart_window` s: the sliding window's count (a snapshot,
+        so the RPC thread may read it while the main thread appends)."""
+        return sum(1 for t in list(self.policy_restarts) if t >= now - self.spec.restart_window)
 
 
 class ReadyCheck:
@@ -296,21 +308,66 @@ class Supervisor:
         child = next((c for c in self.children.values() if c.proc is proc), None)
         if child is None or child.state == "stopping":
             return None                     # an old process, or one we are stopping on purpose
-        spec, code = child.spec, exit_status(proc.returncode)
-        child.last_exit = code
-        wants = spec.restart == "always" or (spec.restart == "on-failure" and code != 0)
-        if wants and child.restarts < spec.max_restarts:
-            quick = proc.uptime() < BACKOFF_MAX
-            child.delay = min(child.delay * 2, BACKOFF_MAX) if quick and child.delay else spec.backoff
-            child.restart_at = time.monotonic() + child.delay
-            child.state = "backoff"
-            self.log.warning("%s exited with code %d; restart %d of %d in %.2g s", spec.id, code,
-                             child.restarts + 1, spec.max_restarts, child.delay)
-            return None
+        spec = child.spec
+        returncode = 1 if proc.returncode is None else proc.returncode
+        code = child.last_exit = exit_status(returncode)
+        if spec.wants_restart(returncode):
+            return self._schedule_restart(child, f"exited with code {code}", quick=proc.uptime() < BACKOFF_MAX)
         child.state = "exited" if code == 0 else "failed"
-        gave_up = f" after {child.restarts} restarts" if wants else ""
-        self.log.log(logging.INFO if code == 0 else logging.ERROR, "%s exited with code %d%s", spec.id, code, gave_up)
+        self.log.log(logging.INFO if code == 0 else logging.ERROR, "%s exited with code %d", spec.id, code)
+        if code != 0:
+            self._mark_dependents(child)
         return self._app_end(child, code)
+
+    def _schedule_restart(self, child: Child, what: str, quick: bool) -> int | None:
+        """A restart after the backoff while the sliding window's budget lasts; else the app file's
+        `on_give_up`. Returns the app's exit code when that ends the app."""
+        spec, now = child.spec, time.monotonic()
+        used = child.in_window(now)
+        if used >= spec.max_restarts:
+            return self._give_up(child, f"{what}: {used} restarts within {spec.restart_window:g} s spent the "
+                                        f"budget (max_restarts {spec.max_restarts})")
+        child.delay = min(child.delay * 2, BACKOFF_MAX) if quick and child.delay else spec.backoff
+        child.policy_restarts.append(now)
+        child.restart_at, child.state = now + child.delay, "backoff"
+        self.log.warning("%s %s; restart %d of %d within %g s, in %.2g s", spec.id, what, used + 1,
+                         spec.max_restarts, spec.restart_window, child.delay)
+        return None
+
+    def _give_up(self, child: Child, why: str) -> int | None:
+        """The policy stops restarting `child`: it is failed, logged, shown in `status` with the reason,
+        and either ends the app (stop-app, or it is `main`) or leaves it running with its dependents marked."""
+        spec = child.spec
+        child.state, child.restart_at, child.gave_up = "failed", None, why
+        code = child.last_exit or EXIT_GAVE_UP
+        if spec.id == self.app.main:
+            self.log.error("%s %s; main module: stopping the app with its exit code %d", spec.id, why, code)
+            return code
+        if spec.on_give_up == "stop-app":
+            self.log.error("%s %s; on_give_up stop-app: stopping the app with exit code %d", spec.id, why,
+                           EXIT_GAVE_UP)
+            return EXIT_GAVE_UP
+        self.log.error("%s %s; on_give_up mark-failed: marked failed, the app goes on", spec.id, why)
+        self._mark_dependents(child)
+        return self._app_end(child, code)
+
+    def _failed_needs(self, module_id: str) -> list[str]:
+        """The modules `module_id` needs, directly or through others, that are failed."""
+        seen: list[str] = []
+        todo = list(self.children[module_id].spec.needs)
+        while todo:
+            need = todo.pop(0)
+            if need not in seen:
+                seen.append(need)
+                todo.extend(self.children[need].spec.needs)
+        return [n for n in seen if self.children[n].state == "failed"]
+
+    def _mark_dependents(self, child: Child) -> None:
+        """Says which running modules lost something they need (their `status` rows list it too)."""
+        hit = [i for i in self.order if child.spec.id in self._failed_needs(i) and self.children[i].state in ACTIVE]
+        if hit:
+            self.log.warning("%s failed: %s %s it (status: failed_needs)", child.spec.id, ", ".join(hit),
+                             "needs" if len(hit) == 1 else "need")
 
     def _app_end(self, child: Child, code: int) -> int | None:
         """After `child` ended for good: the app's exit code when that ends the app, else None."""
@@ -318,25 +375,25 @@ class Supervisor:
         if spec.id == self.app.main:
             self.log.info("main module %s ended: stopping the app with its exit code %d", spec.id, code)
             return code
-        if not any(c.state in _ACTIVE for c in self.children.values()):
+        if not any(c.state in ACTIVE for c in self.children.values()):
             self.log.info("no module left running")
             return 0 if all(c.last_exit == 0 for c in self.children.values()) else 1
         return None
 
     def _restart(self, child: Child, reason: str) -> int | None:
-        """Stops and starts `child`; when it cannot start again (e.g. its host's agent is gone), it
-        failed for good, and the app's exit code is returned if that ends the app."""
+        """Stops and starts `child`. A start that fails (a program gone, its host's agent lost) is one
+        more failure for the policy: retried after the backoff while the budget lasts, else given up."""
         if child.proc is not None and child.proc.running:
             child.state = "stopping"
             child.proc.stop(child.spec.stop_timeout)
         child.restarts += 1
+        child.gave_up = None
         self.log.info("restarting %s %s (restart %d)", child.spec.id, reason, child.restarts)
         try:
             self._spawn(child)
         except StartError as exc:
-            child.state, child.restart_at = "failed", None
-            self.log.error("%s", exc)
-            return self._app_end(child, 1)
+            child.last_exit = EXIT_GAVE_UP
+            return self._schedule_restart(child, f"could not start again ({exc})", quick=True)
         return None
 
     # -- RPC -----------------------------------------------------------------------------------------
@@ -347,17 +404,20 @@ class Supervisor:
         return v
 
     def status(self) -> dict[str, Any]:
-        return {"app": self.app.name, "endpoint": self.app.zenoh.listen, "namespace": self.app.zenoh.namespace,
-                "run_dir": str(self.run_dir), "main": self.app.main,
-                "modules": [self._row(self.children[i]) for i in self.order]}
+        """`AppStatus` as a plain map (what a word RPC replies); `SupervisorClient.status` reads it typed."""
+        return msgspec.to_builtins(AppStatus(
+            app=self.app.name, endpoint=self.app.zenoh.listen, namespace=self.app.zenoh.namespace,
+            run_dir=str(self.run_dir), main=self.app.main, modules=[self._row(self.children[i]) for i in self.order]))
 
-    def _row(self, child: Child) -> dict[str, Any]:
-        proc = child.proc
-        alive = child.spec.id in self.presence.alive
-        state = "running" if child.state == "starting" and (alive or not child.spec.ready.presence) else child.state
-        return {"id": child.spec.id, "host": child.spec.host, "state": state, "alive": alive, "restarts": child.restarts,
-                "pid": proc.pid if proc and proc.running else None, "last_exit": child.last_exit,
-                "uptime": round(proc.uptime(), 3) if proc and proc.running else 0.0}
+    def _row(self, child: Child) -> ModuleStatus:
+        proc, spec = child.proc, child.spec
+        alive = spec.id in self.presence.alive
+        state: State = "running" if child.state == "starting" and (alive or not spec.ready.presence) else child.state
+        up = proc is not None and proc.running
+        return ModuleStatus(id=spec.id, host=spec.host, state=state, alive=alive, restarts=child.restarts,
+                            restarts_in_window=child.in_window(time.monotonic()), pid=proc.pid if up else None,
+                            last_exit=child.last_exit, uptime=round(proc.uptime(), 3) if up else 0.0,
+                            failed_needs=self._failed_needs(spec.id), gave_up=child.gave_up)
 
     def _request_restart(self, module_id: str) -> str:
         if module_id not in self.children:
@@ -376,7 +436,7 @@ class Supervisor:
             child = self.children[module_id]
             child.restart_at = None
             if child.proc is None or not child.proc.running:
-                child.state = "stopped" if child.state in _ACTIVE else child.state
+                child.state = "stopped" if child.state in ACTIVE else child.state
                 continue
             child.state = "stopping"
             code = child.proc.stop(child.spec.stop_timeout)

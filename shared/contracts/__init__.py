@@ -12,6 +12,7 @@ dartpy, OpenCV nor canopen. Modules talk to each other through these only.
 - `planner`   the planner's keys, progress, PlannerClient
 - `agent`     a host's agent: its words, ProcessOutput, AgentClient
 - `estop`     the emergency stop every board obeys: EStop, EStopClient
+- `supervisor` the supervisor's module states, AppStatus, SupervisorClient
 """
 from __future__ import annotations
 
@@ -19,7 +20,7 @@ import importlib
 
 import msgspec
 
-INTERFACES = ("board", "cartesian", "sim", "camera", "tracker", "rollouts", "planner", "agent", "estop")
+INTERFACES = ("board", "cartesian", "sim", "camera", "tracker", "rollouts", "planner", "agent", "estop", "supervisor")
 
 
 def schemas() -> dict[str, type[msgspec.Struct]]:

@@ -39,7 +39,14 @@ BAD = [
     ("wrong type", "name: x\nmodules:\n  - id: a\n    command: [sleep, '1']\n    stop_timeout: soon\n",
      ":5: modules.a.stop_timeout: Input should be a valid number"),
     ("bad restart policy", "name: x\nmodules:\n  - id: a\n    command: [sleep, '1']\n    restart: sometimes\n",
-     ":5: modules.a.restart: Input should be 'never', 'on-failure' or 'always'"),
+     ":5: modules.a.restart: Input should be 'never', 'on-failure', 'on-abnormal' or 'always'"),
+    ("bad give-up choice", "name: x\nmodules:\n  - id: a\n    command: [sleep, '1']\n    on_give_up: shrug\n",
+     ":5: modules.a.on_give_up: Input should be 'stop-app' or 'mark-failed'"),
+    ("window not positive", "name: x\nmodules:\n  - id: a\n    command: [sleep, '1']\n    restart_window: 0\n",
+     ":5: modules.a.restart_window: Input should be greater than 0"),
+    ("a budget the backoff never spends", "name: x\nmodules:\n  - id: a\n    command: [sleep, '1']\n"
+     "    restart: always\n    max_restarts: 5\n    restart_window: 10\n",
+     ":7: modules.a.restart_window: 10 s cannot hold 5 restarts whose backoff alone spaces them over 15 s"),
     ("missing module package", "name: x\nmodules:\n  - id: a\n    module: no_such_module\n",
      ":4: modules.a.module: no module package modules/no_such_module"),
     ("unknown need", "name: x\nmodules:\n  - id: a\n    command: [sleep, '1']\n    needs: [a2, b]\n"
@@ -114,3 +121,15 @@ def test_the_demo_app_is_valid() -> None:
     demo = ROOT / "apps" / "demo_bus.yaml"
     app = load_app(demo)
     assert app.modules and all(m.module is not None for m in app.modules)
+
+
+def test_each_restart_policy_restarts_the_exits_it_names(tmp_path: Path) -> None:
+    """-9: killed by SIGKILL; -15: asked to end by SIGTERM; 3: a job's own result (the planner's
+    criterion not met), which on-abnormal leaves as the app's exit code."""
+    exits = [0, 3, -9, -15]
+    expected = {"never": [False] * 4, "on-failure": [False, True, True, True],
+                "on-abnormal": [False, False, True, False], "always": [True] * 4}
+    for policy, wanted in expected.items():
+        spec = load_app(write(tmp_path, f"name: x\nmodules:\n  - id: a\n    command: [sleep, '1']\n"
+                                        f"    restart: {policy}\n")).modules[0]
+        assert [spec.wants_restart(code) for code in exits] == wanted, policy

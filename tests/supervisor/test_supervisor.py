@@ -12,6 +12,9 @@ from pathlib import Path
 import psutil
 import pytest
 
+from shared.contracts.supervisor import ACTIVE, STATES, SupervisorClient
+from tests.support import wait_until
+
 ROOT = Path(__file__).resolve().parents[2]
 pytestmark = pytest.mark.timeout(40)
 CGDA = [sys.executable, "-c", "from modules.cli import main; main()"]
@@ -130,20 +133,86 @@ modules:
     assert run.wait_exit() == 0 and "stopped victim" in run.output
 
 
-def test_restarts_back_off_exponentially_and_give_up_at_the_maximum(supervise, counter) -> None:
+def test_restarts_back_off_exponentially_and_a_spent_budget_stops_the_app(supervise, counter) -> None:
     run = supervise(f"""
 modules:
+  - id: steady
+    command: {counter('steady')}
   - id: crashy
     command: {counter('crashy', '--exit-after', '10', '--exit-code', '3')}
     restart: on-failure
     max_restarts: 2
     backoff: 0.05
 """)
-    assert run.wait_exit() == 1           # nothing left running and not every module exited 0
-    assert "crashy exited with code 3; restart 1 of 2 in 0.05 s" in run.output
-    assert "crashy exited with code 3; restart 2 of 2 in 0.1 s" in run.output
-    assert "crashy exited with code 3 after 2 restarts" in run.output
+    # on_give_up defaults to stop-app: the app ends although `steady` still runs, never with a dead module
+    assert run.wait_exit(30) == 1
+    assert "crashy exited with code 3; restart 1 of 2 within 60 s, in 0.05 s" in run.output
+    assert "crashy exited with code 3; restart 2 of 2 within 60 s, in 0.1 s" in run.output
+    assert ("crashy exited with code 3: 2 restarts within 60 s spent the budget (max_restarts 2); "
+            "on_give_up stop-app: stopping the app with exit code 1") in run.output
+    assert "stopped steady" in run.output
     assert (run.run_dir / "logs" / "crashy.log").read_text().count("started pid") == 3
+
+
+@pytest.mark.timeout(60)
+def test_the_budget_counts_in_a_sliding_window_and_mark_failed_lets_the_app_go_on(
+        supervise, counter, bus, tmp_path) -> None:
+    """`spaced` crashes further apart than its window: restarted on and on with a budget of 1. `burst`
+    crashes within its window: given up, marked failed, its dependent marked, the app goes on. `vanishing`
+    cannot start again (its program is gone): each failed start is one more failure for the policy."""
+    program, go = tmp_path / "vanishing.sh", tmp_path / "go"
+    program.write_text(f"#!/bin/sh\nwhile [ ! -e {go} ]; do sleep 0.05; done\nexit 4\n")
+    program.chmod(0o755)
+    run = supervise(f"""
+modules:
+  - id: spaced
+    command: {counter('spaced', '--exit-after', '20', '--exit-code', '3')}
+    restart: on-failure
+    max_restarts: 1
+    restart_window: 0.8
+    backoff: 0.05
+  - id: burst
+    command: {counter('burst', '--exit-after', '2', '--exit-code', '3')}
+    ready: {{presence: false}}
+    restart: always
+    max_restarts: 2
+    backoff: 0.05
+    on_give_up: mark-failed
+  - id: dependent
+    command: {counter('dependent')}
+    needs: [burst]
+  - id: vanishing
+    command: [{program}]
+    ready: {{presence: false}}
+    restart: on-failure
+    max_restarts: 2
+    backoff: 0.05
+    on_give_up: mark-failed
+""")
+    run.wait_for("all 4 modules ready", timeout=20)
+    program.unlink()
+    go.touch()
+    run.wait_for("burst exited with code 3: 2 restarts within 60 s spent the budget (max_restarts 2); "
+                 "on_give_up mark-failed: marked failed, the app goes on", timeout=20)
+    run.wait_for("burst failed: dependent needs it (status: failed_needs)")
+    run.wait_for("vanishing exited with code 4; restart 1 of 2 within 60 s")
+    run.wait_for("vanishing could not start again (vanishing: cannot start")
+    run.wait_for("; restart 2 of 2 within 60 s")
+    run.wait_for("No such file or directory): 2 restarts within 60 s spent the budget (max_restarts 2); "
+                 "on_give_up mark-failed")
+    assert wait_until(lambda: run.output.count("spaced exited with code 3; restart 1 of 1 within 0.8 s") >= 3, 30), \
+        run.output
+    assert "spaced exited with code 3: " not in run.output            # never given up
+    with bus.client() as client:
+        status = SupervisorClient(client).status()
+    burst, dependent, vanishing = (status.module(i) for i in ("burst", "dependent", "vanishing"))
+    assert burst.state == "failed" and burst.restarts == 2 and "spent the budget" in (burst.gave_up or "")
+    assert dependent.state == "running" and dependent.failed_needs == ["burst"]
+    assert vanishing.state == "failed" and "could not start again" in (vanishing.gave_up or "")
+    assert status.module("spaced").state in ACTIVE and status.module("spaced").restarts_in_window <= 1
+    assert {m.state for m in status.modules} <= set(STATES)
+    run.end()
+    assert run.proc.returncode == 0
 
 
 def test_a_clean_stop_leaves_no_process_behind(supervise, counter) -> None:
