@@ -120,7 +120,8 @@ class ModuleSpec(_Strict):
     restart_window: PositiveFloat = Field(60.0, description=(
         "seconds of the sliding window `max_restarts` counts in (systemd's StartLimitIntervalSec): failures "
         "spaced wider than this never spend the budget"))
-    backoff: PositiveFloat = Field(0.5, description="first restart delay (s), doubled on each quick failure")
+    backoff: PositiveFloat = Field(0.1, description="first restart delay (s), doubled on each quick failure "
+                                   "(systemd's RestartSec default)")
     on_give_up: GiveUp = Field("stop-app", description=(
         "when the budget is spent: stop-app ends the app with a non-zero code; mark-failed leaves the module "
         "failed (logged, in `status`, its dependents marked) and the app goes on"))

@@ -45,7 +45,7 @@ BAD = [
     ("window not positive", "name: x\nmodules:\n  - id: a\n    command: [sleep, '1']\n    restart_window: 0\n",
      ":5: modules.a.restart_window: Input should be greater than 0"),
     ("a budget the backoff never spends", "name: x\nmodules:\n  - id: a\n    command: [sleep, '1']\n"
-     "    restart: always\n    max_restarts: 5\n    restart_window: 10\n",
+     "    restart: always\n    max_restarts: 5\n    restart_window: 10\n    backoff: 0.5\n",
      ":7: modules.a.restart_window: 10 s cannot hold 5 restarts whose backoff alone spaces them over 15 s"),
     ("missing module package", "name: x\nmodules:\n  - id: a\n    module: no_such_module\n",
      ":4: modules.a.module: no module package modules/no_such_module"),
