@@ -3,6 +3,7 @@
     python -m modules.controller_manager --backend sim --parts leftArm rightArm
     python -m modules.controller_manager --backend can --interface socketcan --channel leftArm=can3
     python -m modules.controller_manager --backend can --emulate      # emulated iPOS drives in-process
+    python -m modules.controller_manager --backend can --interface zenoh --channel leftArm=leftArm   # drives of python -m modules.can_drives
     python -m modules.controller_manager --estop quick-stop           # the estop's reaction (default hold)
 
 `--backend` and each back end's flags come from the back-end registry (`backends/registry.py`);

@@ -35,6 +35,12 @@ SET_ACTUAL_POSITION = 0x2081
 MOTION_ERROR, DETAILED_ERROR = 0x2000, 0x2002
 MANUFACTURER_STATUS = 0x1002    # 32 bits: statusword in the low word, MSR in the high word
 HEARTBEAT_TIME = 0x1017
+CONSUMER_HEARTBEAT_TIME = 0x1016   # sub 1: master node id << 16 | consumer time (ms)
+
+# The controller's own node id on each bus, as heartbeat producer that the drives consume (CiA 301):
+# 0x7F is the highest CANopen id and free on TEO (drives 1..26, JR3 31..34, CUIs 101..126).
+MASTER_NODE_ID = 0x7F
+EMCY_HEARTBEAT = 0x8130            # CiA 301: life guard or heartbeat error
 
 # Modes of operation (0x6060) for the YARP modes, as TEO's embedded-PID driver sets them.
 OPMODE = {"idl": 0, "pos": 1, "vel": 3, "posd": 8, "torq": -5}
@@ -52,7 +58,7 @@ MER_BITS = (
     "negative limit switch active", "over current", "I2t protection", "over temperature motor",
     "over temperature drive", "over-voltage", "under-voltage", "command error",
     "drive disabled due to enable or STO input")
-MER_OVER_CURRENT = 1 << 8
+MER_CAN_ERROR, MER_OVER_CURRENT = 1 << 0, 1 << 8
 # Detailed error register (0x2002): warnings in TEO's driver (bit 12 is reserved).
 DER_BITS = (
     "TML stack overflow", "TML stack underflow", "call to an inexistent homing routine",
@@ -142,6 +148,8 @@ def object_dictionary(node_id: int) -> canopen.ObjectDictionary:
     od.add_object(_record("Identity object", 0x1018, [
         ("Vendor-ID", UNSIGNED32, "ro", 0x000001A3), ("Product code", UNSIGNED32, "ro", 0x00203604),
         ("Revision number", UNSIGNED32, "ro", 0x00010001), ("Serial number", UNSIGNED32, "ro", node_id)]))
+    od.add_object(_record("Consumer heartbeat time", CONSUMER_HEARTBEAT_TIME, [
+        ("Consumer heartbeat time 1", UNSIGNED32, "rw", 0)]))
     od.add_object(_record("Software position limit", SOFTWARE_LIMITS, [
         ("Min position limit", INTEGER32, "rw", -(2**31)), ("Max position limit", INTEGER32, "rw", 2**31 - 1)]))
     od.add_object(_record("Interpolation time period", INTERPOLATION_PERIOD, [

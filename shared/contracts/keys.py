@@ -13,7 +13,7 @@ from dataclasses import dataclass
 from shared.bus.keys import alive_key, join, meta_key, validate_chunk
 
 __all__ = ["KeySpec", "TABLE", "alive_key", "meta_key", "module_rpc", "part_state", "part_command", "part_rpc",
-           "part_trajectory", "cartesian_rpc", "estop", "estop_state", "part_speed", "hw_state", "hw_setpoint",
+           "part_trajectory", "cartesian_rpc", "estop", "estop_state", "can_bus", "part_speed", "hw_state", "hw_setpoint",
            "sim_rpc", "scene_state",
            "camera", "rollout", "rollout_worker", "tracker_features", "tracker_debug", "PLANNER_RPC", "PLANNER_PROGRESS", "agent_rpc",
            "agent_events"]
@@ -54,6 +54,11 @@ def estop(prefix: str) -> str:
 def estop_state(prefix: str, part: str) -> str:
     """`<prefix>/estop/<part>`: the estop state one board obeys; `part` may be `*` (every board)."""
     return join(prefix, "estop", part)
+
+
+def can_bus(prefix: str, channel: str) -> str:
+    """`<prefix>/can/<channel>`: the frames of one CAN bus carried over Zenoh (python-can's `zenoh` interface)."""
+    return join(prefix, "can", channel)
 
 
 def part_speed(prefix: str, part: str) -> str:
@@ -149,6 +154,8 @@ TABLE: tuple[KeySpec, ...] = (
             "emergency stop: engaged (reason, source) or reset; every board holds and refuses commands until reset"),
     KeySpec("<prefix>/estop/<part>", "queryable", "cgda.EStopQuery → cgda.EStop", "controller_manager",
             "the estop state a board obeys: a starting board adopts the newest, so the estop stays latched"),
+    KeySpec("<prefix>/can/<channel>", "pub / sub", "CAN frames (shared/can/zenoh_bus.py)", "can_drives, controller_manager",
+            "one CAN bus between emulated drives and the CAN back end, across processes and hosts"),
     KeySpec("<prefix>/hw/<part>/state", "pub", "cgda.JointState", "dart_sim",
             "the hardware's joint state (what a drive reports)"),
     KeySpec("<prefix>/hw/<part>/setpoint", "sub", "cgda.JointCommand", "dart_sim",

@@ -19,7 +19,7 @@ from tests.controller.hw_sim import SimHardware
 from tests.support import ROOT, Bus
 
 pytestmark = pytest.mark.timeout(90)
-CAN_STACK = {"can", "canopen", "modules.controller_manager.backends.can", "modules.controller_manager.emulated_drive"}
+CAN_STACK = {"can", "canopen", "modules.controller_manager.backends.can", "shared.can.emulated"}
 LISTING = ("import atexit, runpy, sys; atexit.register(lambda: print('sys.modules:', *sys.modules, flush=True)); "
            "runpy.run_module('modules.controller_manager', run_name='__main__', alter_sys=True)")
 """`python -c LISTING FLAG…` runs `python -m modules.controller_manager FLAG…` and prints, as it

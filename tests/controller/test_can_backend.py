@@ -14,7 +14,7 @@ from shared.can import ipos
 from modules.controller_manager.backends import BackendError, FaultError, LimitError, make_backend
 from shared.contracts.board import Mode
 from modules.controller_manager.backends.can import CanBackend
-from modules.controller_manager.emulated_drive import EmulatedDrives
+from shared.can.emulated import EmulatedDrives
 from shared.robot.model import Drive, Joint
 from tests.support import wait_until
 
@@ -131,14 +131,58 @@ def test_out_of_limit_command_is_refused_before_the_bus(backend: CanBackend, sni
     assert sdo_downloads(frames(sniffer, 0.05), 21, ipos.TARGET_POSITION) == []
 
 
-def test_lost_heartbeat_is_reported_and_commands_refused(backend: CanBackend, drives: EmulatedDrives) -> None:
+def test_lost_heartbeat_quick_stops_the_drive_and_fidl_resets_and_reinitialises_it(
+        backend: CanBackend, drives: EmulatedDrives) -> None:
+    backend.set_ref_speed(1, 5.0)
+    backend.write(Mode.POS, [-40.0], joints=[1])
+    assert wait_until(lambda: drives[23].velocity != 0.0, 2.0)
     drives[23].stop_heartbeat()
     assert wait_until(lambda: 1 in backend.faults(), 2.0)
     assert "heartbeat" in backend.faults()[1]
+    assert wait_until(lambda: drives[23].state == "QUICK STOP ACTIVE", 1.0), drives[23].state
+    stopped = round(drives[23].position)
+    assert drives[23].velocity == 0.0
     with pytest.raises(FaultError, match="heartbeat"):
         backend.write(Mode.POS, [1.0], joints=[1])
     backend.write(Mode.POS, [1.0], joints=[0])        # the healthy drive still obeys
     assert 0 not in backend.faults()
+    with pytest.raises(BackendError, match="no heartbeat after its initialisation"):
+        backend.set_mode(1, Mode.IDL)                  # reset and initialised, but still silent
+    assert 1 in backend.faults()
+    drives.clear(23, "heartbeat")
+    backend.set_mode(1, Mode.IDL)                      # NMT reset node, initialisation, idle
+    assert backend.faults() == {} and drives[23].state == "SWITCHED ON"
+    assert drives[23].position == stopped              # the last position (no CUI here) copied back
+    backend.set_mode(1, Mode.POS)
+    time.sleep(0.2)
+    assert drives[23].position == stopped              # the target from before the fault is gone
+    backend.write(Mode.POS, [-2.0], joints=[1])
+    assert wait_until(lambda: abs(backend.read().position[1] + 2.0) < 1e-2, 3.0), backend.read().position
+
+
+def test_quick_stop_stops_the_drive_and_a_position_command_enables_it_again(
+        backend: CanBackend, drives: EmulatedDrives) -> None:
+    backend.write(Mode.POS, [60.0, 0.0])
+    assert wait_until(lambda: drives[21].velocity != 0.0, 2.0)
+    backend.quick_stop([0])
+    assert wait_until(lambda: drives[21].state == "QUICK STOP ACTIVE", 1.0), drives[21].state
+    assert drives[21].velocity == 0.0
+    here = backend.read().position[0]
+    backend.write(Mode.POS, [here], joints=[0])       # how the board holds a stopped joint
+    assert drives[21].state == "OPERATION ENABLED"
+    assert backend.faults() == {}
+
+
+def test_the_drives_consume_the_controllers_heartbeat_and_stop_without_it(
+        backend: CanBackend, drives: EmulatedDrives) -> None:
+    assert drives[21]._get(ipos.CONSUMER_HEARTBEAT_TIME, 1) == ipos.MASTER_NODE_ID << 16 | 1000
+    backend.set_mode(0, Mode.VEL)
+    backend.write(Mode.VEL, [5.0], joints=[0])
+    assert wait_until(lambda: drives[21].velocity > 0.0, 2.0)
+    backend.network.bus.stop_all_periodic_tasks()     # the controller's heartbeat stops, as if it died
+    assert wait_until(lambda: drives[21].state == "FAULT", 3.0), drives[21].state
+    assert drives[21].velocity == 0.0 and drives[21].mer & ipos.MER_CAN_ERROR
+    assert wait_until(lambda: "EMCY 0x8130" in backend.faults().get(0, ""), 1.0), backend.faults()
 
 
 def test_drive_fault_is_reported(backend: CanBackend, drives: EmulatedDrives) -> None:
@@ -232,3 +276,11 @@ def test_error_register_fault_then_reset_to_operation_enabled(backend: CanBacken
     backend.write(Mode.POS, [5.0, 0.0])
     assert wait_until(lambda: abs(backend.read().position[0] - 5.0) < 1e-2, 3.0), backend.read().position
     assert backend.faults() == {}
+
+
+def test_an_emulated_motor_advances_with_time_not_with_bus_accesses(drives: EmulatedDrives) -> None:
+    drive = drives[21]
+    drive._set(ipos.TARGET_VELOCITY, ipos.DriveUnits(JOINTS[0].drive).speed(10.0))
+    drive._mode, drive.state = ipos.OPMODE["vel"], "OPERATION ENABLED"     # as the master would leave it
+    time.sleep(0.5)                                                         # nobody on the bus
+    assert drive.degrees > 2.0, drive.degrees

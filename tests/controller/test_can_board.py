@@ -10,7 +10,7 @@ import pytest
 
 from modules.controller_manager.backends import make_backend
 from modules.controller_manager.control_board import ControlBoard
-from modules.controller_manager.emulated_drive import EmulatedDrives
+from shared.can.emulated import EmulatedDrives
 from shared.bus import RpcError
 from shared.contracts.board import BoardClient, JointTrajectory
 from tests.controller.test_can_backend import IDS, JOINTS

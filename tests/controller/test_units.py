@@ -1,12 +1,15 @@
-"""Pure parts: iPOS unit conversions, CUI readings, error registers, the trapezoidal profile, the CiA 402 state machine."""
+"""Pure parts: iPOS unit conversions, CUI readings, error registers, the trapezoidal profile, the CiA 402 state
+machine, CAN frames as Zenoh samples."""
 from __future__ import annotations
 
+import can
 import numpy as np
 import pytest
 
 from shared.can import ipos
-from modules.controller_manager.emulated_drive import next_state
+from shared.can.emulated import next_state
 from shared.can.ipos import DriveUnits
+from shared.can.zenoh_bus import decode_frame, encode_frame
 from shared.robot.profile import trapezoid_step
 from shared.robot.model import Drive
 
@@ -75,3 +78,16 @@ def test_a_trajectory_for_no_joints_is_refused_naming_the_field() -> None:
     empty = JointTrajectory(times=np.array([0.5]), positions=np.zeros((1, 0)), joints=[])
     with pytest.raises(ValueError, match="joints is an empty list"):
         empty.validate("teoSim/leftArm/trajectory", dof=6)
+
+
+def test_zenoh_can_frames_round_trip_and_malformed_samples_are_refused() -> None:
+    sender = b"\x01" * 8
+    for msg in (can.Message(arbitration_id=0x601, data=[0x40, 0x41, 0x60, 0, 0, 0, 0, 0], is_extended_id=False),
+                can.Message(arbitration_id=0x1ABCDEF, data=b"", is_extended_id=True),
+                can.Message(arbitration_id=0x77F, is_remote_frame=True, dlc=1, is_extended_id=False)):
+        got_sender, got = decode_frame(encode_frame(sender, msg))
+        assert got_sender == sender and got.equals(msg, timestamp_delta=None, check_channel=False)
+    with pytest.raises(ValueError, match="shorter"):
+        decode_frame(b"\x00" * 5)
+    with pytest.raises(ValueError, match="data length 3 with 2"):
+        decode_frame(encode_frame(sender, can.Message(arbitration_id=1, data=[1, 2, 3]))[:-1])

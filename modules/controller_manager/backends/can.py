@@ -7,18 +7,28 @@ absolute encoder (if the robot file names one) polled and copied into the relati
 (0x2081), so the joint starts where it really is; TPDO1 = 0x1002 (statusword + MSR) + mode
 display and TPDO2 = error registers 0x2000 + 0x2002 (on change; inhibit and event timers from
 TEO's common-ipos.ini), TPDO3 = position 0x6063 + current 0x6077 on every SYNC; heartbeat
-producer 0x1017 = 100 ms, NMT start, then SWITCH ON DISABLED → SWITCHED ON → mode → OPERATION
-ENABLED.
+producer 0x1017 = 100 ms and heartbeat consumer 0x1016 of the controller (which produces its own
+heartbeat as node `ipos.MASTER_NODE_ID`, 0x7F, every `heartbeat_period`: a drive that stops
+hearing it quick-stops into FAULT, so a controller that dies mid-move stops the arm), NMT start,
+then SWITCH ON DISABLED → SWITCHED ON → mode → OPERATION ENABLED. A drive found in FAULT at
+start-up is left there and reported, for an explicit `fidl`.
 
 A control thread sends the streamed setpoints (RPDO3: 0x607A in posd, 0x201C in torq) and then
 SYNC every `sync_period` (20 ms on TEO); it also watches heartbeats. A drive whose heartbeat is
-older than `heartbeat_timeout`, whose statusword says FAULT, whose motion error register has a
-bit set or that sent an EMCY is faulted: reported by `faults()` and refused commands until
-`reset_fault()` (which `set_mode(j, idl)` runs on a faulted drive, as YARP's force idle does on
-TEO). Frames from the drives with the wrong length are dropped and counted in `malformed`.
+older than `heartbeat_timeout`, that sent a boot-up message (it restarted: power loss), whose
+statusword says FAULT, whose motion error register has a bit set, that sent an EMCY, or whose CUI
+stopped answering (polled every `cui_timeout`, beyond TEO, which reads it only at start-up) is
+faulted: sent a CiA 402 quick stop on RPDO1 (it stops if the bus still reaches it), reported by
+`faults()` and refused commands until recovered. Recovery is explicit: `set_mode(j, idl)` on a
+faulted drive (YARP's force idle, `set icmd cmod J fidl`) runs `recover()`: a fault reset, or for
+a lost heartbeat, a restarted drive or a silent CUI, an NMT reset node and TEO's initialisation
+again once the drive answers (the CUI read first: the joint keeps its true position); when the
+drive does not answer the fault stays and the reason is raised. Frames from the drives with the
+wrong length are dropped and counted in `malformed`.
 """
 from __future__ import annotations
 
+import contextlib
 import logging
 import struct
 import threading
@@ -32,9 +42,10 @@ import canopen
 import numpy as np
 from canopen.profiles.p402 import State402
 
-from shared.can import ipos
 from modules.controller_manager.backends.base import Backend, BackendError, FaultError, JointReading, PartContext
-from modules.controller_manager.emulated_drive import EmulatedDrives
+from shared.contracts import keys
+from shared.can import ipos
+from shared.can.emulated import EmulatedDrives
 from shared.contracts.board import Mode
 from shared.robot.model import Joint
 
@@ -43,6 +54,8 @@ log = logging.getLogger(__name__)
 TPDO1_FORMAT, TPDO2_FORMAT, TPDO3_FORMAT = struct.Struct("<HHb"), struct.Struct("<HH"), struct.Struct("<ih")
 CUI_FORMAT = struct.Struct("<f")
 STATE_TIMEOUT = 0.5      # s to reach each CiA 402 state
+NMT_RESET_NODE, NMT_OPERATIONAL = 0x81, 0x05
+QUICK_STOP_FRAME = struct.pack("<H", State402.CW_QUICK_STOP)    # RPDO1 = controlword, as on the iPOS
 
 
 def drive_state(statusword: int) -> str:
@@ -72,11 +85,14 @@ class _Drive:
         self.velocity = 0.0          # deg/s, finite difference of TPDO3 samples
         self.setpoint: int | None = None
         self.fault: str | None = None
+        self.reinit = False          # the fault needs an NMT reset and initialisation, not just a fault reset
+        self.recovering = False      # recover() runs: its own reset's boot-up is no fault
         self.msr = self.mer = self.der = 0
         self.identity: dict[str, Any] = {}
         self.cui_id = joint.drive.absolute_encoder_id
         self.cui_reading: float | None = None      # latest raw CUI poll reply (sensor degrees)
         self.cui_replied = threading.Event()
+        self.cui_stamp = 0.0                       # monotonic time of the latest CUI reply
         self.absolute: float | None = None         # joint degrees copied at start-up
 
 
@@ -89,56 +105,80 @@ class CanBackend(Backend):
                  bitrate: int = 1_000_000, sync_period: float = 0.02, heartbeat_period: float = 0.1,
                  heartbeat_timeout: float = 0.5, ref_speed: float = 10.0, ref_acceleration: float = 10.0,
                  initial_mode: str = "pos", cui_timeout: float = ipos.CUI_TIMEOUT,
-                 cui_retries: int = ipos.CUI_RETRIES, cui_reverse: Mapping[int, bool] | None = None) -> None:
+                 cui_retries: int = ipos.CUI_RETRIES, cui_reverse: Mapping[int, bool] | None = None,
+                 consumer_timeout: float = 1.0, cui_watch: float = ipos.CUI_TIMEOUT * ipos.CUI_RETRIES,
+                 sdo_timeout: float = 1.0, bus_options: Mapping[str, Any] | None = None) -> None:
         """`cui_reverse` maps CUI ids to their reverse flag where it differs from the drive's
-        (equal on TEO's arms, not on every leg joint)."""
+        (equal on TEO's arms, not on every leg joint); `consumer_timeout`: the drives' consumer
+        time of the controller's heartbeat (0x1016; 10 periods, so a loaded controller is not
+        mistaken for a dead one); `cui_watch`: a CUI silent this long (by default what TEO allows
+        its polls at start-up) faults its joint (0: never polled after start-up); `sdo_timeout`:
+        how long an SDO answer may take (canopen's 0.3 s is exceeded on a loaded machine's
+        cross-process bus, and a late answer is then taken for the next request's);
+        `bus_options`: further python-can keywords (`session` for zenoh)."""
         super().__init__(joints)
         self.cui_timeout, self.cui_retries = cui_timeout, cui_retries
         self.cui_reverse = dict(cui_reverse or {})
         self.interface, self.channel, self.bitrate = interface, channel, bitrate
         self.sync_period, self.heartbeat_period = sync_period, heartbeat_period
-        self.heartbeat_timeout = heartbeat_timeout
+        self.heartbeat_timeout, self.consumer_timeout, self.cui_watch = heartbeat_timeout, consumer_timeout, cui_watch
+        self.bus_options = dict(bus_options or {})
         self.ref_speed, self.ref_acceleration = ref_speed, ref_acceleration
         self.initial_mode = Mode(initial_mode)
         self.network = canopen.Network()
         self.network.NOTIFIER_CYCLE = 0.05      # bounds how long close() waits for the receive thread
         self.drives = [_Drive(j, self.network) for j in self.joints]
+        for drive in self.drives:
+            drive.node.sdo.RESPONSE_TIMEOUT = sdo_timeout
+            drive.node.sdo.MAX_RETRIES = 2           # one retry: a reply lost in a stall is asked again
         self.malformed: Counter[str] = Counter()
         self._sdo_lock = threading.Lock()      # one SDO transfer at a time per bus
         self._state_lock = threading.Lock()
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
+        self._opened = False         # every drive initialised: the CUIs are watched from then on
 
     @classmethod
     def for_part(cls, context: PartContext, *, interface: str, channel: dict[str, str], bitrate: int,
                  sync_period: float, emulate: bool) -> CanBackend:
         """The part's drives on `channel[part]`; with `emulate`, on emulated drives on a virtual bus
         of their own in this process (python-can's virtual bus does not cross processes), kept
-        running until `context.resources` closes."""
+        running until `context.resources` closes. The `zenoh` interface takes the channel as the
+        chunk of the key `<prefix>/can/<channel>` on the controller's own session (the drives of
+        `python -m modules.can_drives` are there)."""
         if not log.isEnabledFor(logging.DEBUG):
             logging.getLogger("canopen").setLevel(logging.WARNING)   # one INFO line per NMT/PDO step
-        part = context.part
+        part, options = context.part, {}
         if emulate:
             interface, bus = "virtual", f"emulated-{part.name}-{uuid.uuid4().hex[:8]}"
-            context.resources.enter_context(EmulatedDrives([j.drive.can_id for j in part.joints], channel=bus))
+            context.resources.enter_context(EmulatedDrives([j.drive.can_id for j in part.joints], channel=bus,
+                                                           cui_reverse=[j.drive.can_id for j in part.joints
+                                                                        if j.drive.reverse]))
         elif part.name in channel:
             bus = channel[part.name]
         else:
             raise ValueError(f"no CAN channel for part {part.name}; give --channel {part.name}=can3")
-        return cls(part.joints, interface=interface, channel=bus, bitrate=bitrate, sync_period=sync_period)
+        if interface == "zenoh" and not emulate:
+            bus, options = keys.can_bus(context.prefix, bus), {"session": context.node.session}
+        return cls(part.joints, interface=interface, channel=bus, bitrate=bitrate, sync_period=sync_period,
+                   bus_options=options)
 
     # -- set-up -----------------------------------------------------------------------------
     def open(self) -> None:
-        kwargs = {"bitrate": self.bitrate} if self.interface not in ("virtual", "udp_multicast") else {}
-        self.network.connect(interface=self.interface, channel=self.channel, **kwargs)
+        kwargs = {"bitrate": self.bitrate} if self.interface not in ("virtual", "udp_multicast", "zenoh") else {}
+        self.network.connect(interface=self.interface, channel=self.channel, **kwargs, **self.bus_options)
         for drive in self.drives:
             self._subscribe(drive)
+        self.network.send_periodic(0x700 + ipos.MASTER_NODE_ID, [NMT_OPERATIONAL], self.heartbeat_period)
         self._thread = threading.Thread(target=self._run, name=f"can-sync-{self.channel}", daemon=True)
         self._thread.start()
         try:
             for j in range(self.dof):
                 self._initialize(j)
             self._wait_feedback()
+            for drive in self.drives:                  # the CUIs' watch starts now
+                drive.cui_stamp = time.monotonic()
+            self._opened = True
         except BaseException:
             self.close()
             raise
@@ -162,7 +202,11 @@ class CanBackend(Backend):
                           checked("CUI", CUI_FORMAT.size, self._on_cui, at_least=True))
         net.subscribe(0x380 + drive.id, checked("TPDO3", TPDO3_FORMAT.size, self._on_encoder))
         net.subscribe(0x80 + drive.id, checked("EMCY", 8, self._on_emcy))
-        net.subscribe(0x700 + drive.id, checked("heartbeat", 1, lambda *_: None))
+        net.subscribe(0x700 + drive.id, checked("heartbeat", 1, self._on_heartbeat))
+
+    def _on_heartbeat(self, drive: _Drive, data: bytes, timestamp: float) -> None:
+        if data[0] == 0 and drive.counts is not None and not drive.recovering and not self._stop.is_set():
+            self._set_fault(drive, "boot-up message: the drive restarted (power loss or reset)", reinit=True)
 
     def _on_status(self, drive: _Drive, data: bytes, timestamp: float) -> None:
         drive.statusword, drive.msr, _mode = TPDO1_FORMAT.unpack(data)
@@ -184,6 +228,7 @@ class CanBackend(Backend):
             log.warning("CUI %d (%s): error reply %s", drive.cui_id, drive.joint.name, data.hex(" "))
             return
         drive.cui_reading = CUI_FORMAT.unpack_from(data)[0]
+        drive.cui_stamp = time.monotonic()
         drive.cui_replied.set()
 
     def _on_encoder(self, drive: _Drive, data: bytes, timestamp: float) -> None:
@@ -198,13 +243,19 @@ class CanBackend(Backend):
         if code:
             self._set_fault(drive, f"EMCY 0x{code:04X} ({canopen.emcy.EmcyError(code, register, data[3:], timestamp).get_desc()})")
 
-    def _set_fault(self, drive: _Drive, reason: str) -> None:
-        """Latch a fault; further reasons (EMCY, statusword, MER of one event) are appended."""
+    def _set_fault(self, drive: _Drive, reason: str, reinit: bool = False) -> None:
+        """Latch a fault and quick-stop the drive (if the bus still reaches it); further reasons
+        (EMCY, statusword, MER of one event) are appended."""
         with self._state_lock:
+            drive.reinit |= reinit
             if drive.fault is not None and reason in drive.fault:
                 return
-            drive.fault = reason if drive.fault is None else f"{drive.fault}; {reason}"
+            first = drive.fault is None
+            drive.fault = reason if first else f"{drive.fault}; {reason}"
+            drive.setpoint = None
         log.error("drive %d (%s) faulted: %s", drive.id, drive.joint.name, reason)
+        if first and self.network.bus is not None:
+            self.network.send_message(0x200 + drive.id, QUICK_STOP_FRAME)
 
     def _sdo(self, drive: _Drive, index: int, value: int | None = None, sub: int | None = None) -> int | str:
         """Read (value None) or write one object, naming the drive and object on failure."""
@@ -219,7 +270,9 @@ class CanBackend(Backend):
             where = f"0x{index:04X}" + ("" if sub is None else f":{sub:02X}")
             raise BackendError(f"drive {drive.id} ({drive.joint.name}) SDO {where}: {exc}") from exc
 
-    def _initialize(self, j: int) -> None:
+    def _initialize(self, j: int, mode: Mode | None = None, counts: int | None = None) -> None:
+        """TEO's initialisation, ending in `mode` (the initial one by default); `counts` is copied
+        into the relative encoder of a joint without a CUI (its last known position)."""
         drive, units = self.drives[j], self.drives[j].units
         self._sdo(drive, 0x1000)                                          # ping
         drive.identity = {"firmware": str(self._sdo(drive, 0x100A)),
@@ -239,6 +292,10 @@ class CanBackend(Backend):
                 log.warning("joint %s starts at %.2f deg, outside its soft limits [%g, %g]", drive.joint.name,
                             drive.absolute, drive.joint.lower, drive.joint.upper)
             self._sdo(drive, ipos.SET_ACTUAL_POSITION, units.counts(drive.absolute))
+        elif counts is not None:
+            log.warning("joint %s has no absolute encoder: its last known position (%d counts) restored",
+                        drive.joint.name, counts)
+            self._sdo(drive, ipos.SET_ACTUAL_POSITION, counts)
         self._sdo(drive, ipos.INTERPOLATION_PERIOD, int(self.sync_period * 1000), sub=1)
         self._sdo(drive, ipos.INTERPOLATION_PERIOD, -3, sub=2)
         with self._sdo_lock:
@@ -248,10 +305,17 @@ class CanBackend(Backend):
                                  ipos.TPDO2_INHIBIT)
             self._configure_tpdo(drive.node.tpdo[3], [ipos.POSITION_INTERNAL, ipos.TORQUE_ACTUAL], 1)
         self._sdo(drive, ipos.HEARTBEAT_TIME, int(self.heartbeat_period * 1000))
+        self._sdo(drive, ipos.CONSUMER_HEARTBEAT_TIME,
+                  ipos.MASTER_NODE_ID << 16 | int(self.consumer_timeout * 1000), sub=1)
         drive.node.nmt.state = "OPERATIONAL"
+        if drive_state(word := int(self._sdo(drive, ipos.STATUSWORD))) == "FAULT" and not drive.recovering:
+            mer = int(self._sdo(drive, ipos.MOTION_ERROR))
+            self._set_fault(drive, f"in FAULT at start-up (statusword 0x{word:04X}, motion error register "
+                                   f"0x{mer:04X}: {', '.join(ipos.bit_names(ipos.MER_BITS, mer)) or 'none'})")
+            return
         self._walk(drive, [(State402.CW_SHUTDOWN, "READY TO SWITCH ON"),
                            (State402.CW_SWITCH_ON, "SWITCHED ON")])
-        self.set_mode(j, self.initial_mode)
+        self.set_mode(j, self.initial_mode if mode is None else mode)
 
     def _read_absolute(self, drive: _Drive) -> float:
         """Poll the joint's CUI (TEO's pull mode) and return its reading in joint degrees."""
@@ -312,7 +376,13 @@ class CanBackend(Backend):
         TEO's force idle does; the fault is cleared once the drive has left FAULT."""
         drive = self.drives[j]
         self._sdo(drive, ipos.CONTROLWORD, State402.CW_DISABLE_VOLTAGE)
-        self._walk(drive, [(ipos.CW_FAULT_RESET, "SWITCH ON DISABLED")])
+        try:
+            self._walk(drive, [(ipos.CW_FAULT_RESET, "SWITCH ON DISABLED")])
+        except BackendError as exc:
+            mer = int(self._sdo(drive, ipos.MOTION_ERROR))
+            raise BackendError(f"{exc}: the fault persists (motion error register 0x{mer:04X}: "
+                               f"{', '.join(ipos.bit_names(ipos.MER_BITS, mer)) or 'none'}); "
+                               f"it stays faulted") from exc
         with self._state_lock:
             drive.fault, drive.mode, drive.setpoint = None, Mode.IDL, None
         self._walk(drive, [(State402.CW_SHUTDOWN, "READY TO SWITCH ON"),
@@ -320,12 +390,64 @@ class CanBackend(Backend):
         self._sdo(drive, ipos.MODES_OF_OPERATION, ipos.OPMODE["idl"])
         log.info("drive %d (%s): fault reset, idle", drive.id, drive.joint.name)
 
-    def set_mode(self, j: int, mode: Mode) -> None:
-        drive, mode = self.drives[j], Mode(mode)
-        if drive.fault and mode == Mode.IDL:
+    def recover(self, j: int, answer_timeout: float = 1.0) -> None:
+        """Explicit recovery of a faulted joint, to idle: a fault reset; or, after a lost
+        heartbeat, a restart or a silent CUI, NMT reset node, wait for the drive to answer and
+        initialise it again. Raises BackendError with the reason (and the fault stays) when the
+        CUI or the drive does not answer."""
+        drive = self.drives[j]
+        log.info("drive %d (%s): recovering from: %s", drive.id, drive.joint.name, drive.fault)
+        if not drive.reinit:
             self.reset_fault(j)
             return
-        if drive.fault:
+        counts = drive.counts
+        if drive.cui_id is not None:
+            self._read_absolute(drive)             # before anything changes: a silent CUI fails here
+        else:
+            with contextlib.suppress(BackendError):      # newer than the last TPDO3, if it answers
+                counts = int(self._sdo(drive, ipos.POSITION_ACTUAL))
+        drive.recovering = True
+        try:
+            drive.node.nmt.send_command(NMT_RESET_NODE)
+            deadline = time.monotonic() + answer_timeout
+            while True:
+                try:
+                    self._sdo(drive, 0x1000)
+                    break
+                except BackendError as exc:
+                    if time.monotonic() > deadline:
+                        raise BackendError(f"joint {j} ({drive.joint.name}): drive {drive.id} does not answer "
+                                           f"after an NMT reset node ({exc}); it stays faulted: is it powered "
+                                           f"and on the bus?") from exc
+            self._initialize(j, Mode.IDL, counts)
+            try:
+                drive.node.nmt.wait_for_heartbeat(self.heartbeat_timeout + self.heartbeat_period)
+            except canopen.nmt.NmtError as exc:
+                raise BackendError(f"joint {j} ({drive.joint.name}): drive {drive.id} answers but sends no "
+                                   f"heartbeat after its initialisation; it stays faulted") from exc
+        finally:
+            drive.recovering = False
+        with self._state_lock:
+            drive.fault, drive.reinit, drive.mode, drive.setpoint = None, False, Mode.IDL, None
+        log.info("drive %d (%s): NMT reset and initialised again, idle", drive.id, drive.joint.name)
+
+    def quick_stop(self, joints: list[int]) -> None:
+        """CiA 402 quick stop of these joints' drives (RPDO1, no answer awaited: it works while an
+        SDO would time out); streamed setpoints stop. A `pos` command afterwards enables the drive
+        again (controlword enable operation), which is how the board holds a stopped joint."""
+        for j in joints:
+            drive = self.drives[j]
+            with self._state_lock:
+                drive.setpoint = None
+            self.network.send_message(0x200 + drive.id, QUICK_STOP_FRAME)
+        log.warning("quick stop of joints %s", joints)
+
+    def set_mode(self, j: int, mode: Mode) -> None:
+        drive, mode = self.drives[j], Mode(mode)
+        if drive.fault and not drive.recovering and mode == Mode.IDL:
+            self.recover(j)
+            return
+        if drive.fault and not drive.recovering:
             raise FaultError(f"joint {j} ({drive.joint.name}) is faulted: {drive.fault}; "
                              f"'set icmd cmod {j} fidl' resets it")
         drive.setpoint = None
@@ -384,9 +506,15 @@ class CanBackend(Backend):
         self._sdo(self.drives[j], ipos.PROFILE_ACCELERATION, self.drives[j].units.acceleration(acceleration))
 
     def read(self) -> JointReading:
+        """Latest TPDO3 values; a faulted drive's are `stale` once older than `heartbeat_timeout`
+        (a drive off the bus: its last position is no longer where it is)."""
+        now = time.time()
         with self._state_lock:
             counts = [d.counts or 0 for d in self.drives]
+            stale = {j: f"no encoder reading for {now - d.stamp:.1f} s ({d.fault})" for j, d in enumerate(self.drives)
+                     if d.fault and now - d.stamp > self.heartbeat_timeout}
             return JointReading(
+                stale=stale,
                 position=np.array([d.units.degrees(c) for d, c in zip(self.drives, counts)]),
                 velocity=np.array([d.velocity for d in self.drives]),
                 torque=np.array([d.units.torque(d.current) for d in self.drives]),
@@ -407,8 +535,9 @@ class CanBackend(Backend):
 
     # -- SYNC and monitoring --------------------------------------------------------------------
     def _run(self) -> None:
-        """Every sync period: streamed setpoints on RPDO3, then SYNC; heartbeat check."""
-        next_tick = time.monotonic()
+        """Every sync period: streamed setpoints on RPDO3, then SYNC; heartbeat check; every
+        `cui_timeout` a poll of the CUIs and a check that each answered within `cui_watch`."""
+        next_tick = next_poll = time.monotonic()
         judge_after = next_tick + self.heartbeat_timeout
         while not self._stop.is_set():
             for drive in self.drives:
@@ -424,9 +553,20 @@ class CanBackend(Backend):
             elif tick >= judge_after:
                 now = time.time()
                 for drive in self.drives:
+                    if drive.counts is None or drive.recovering:
+                        continue
                     last = drive.node.nmt.timestamp
-                    if drive.counts is not None and (last is None or now - last > self.heartbeat_timeout):
-                        self._set_fault(drive, "heartbeat lost" if last else "no heartbeat")
+                    if last is None or now - last > self.heartbeat_timeout:
+                        self._set_fault(drive, "heartbeat lost" if last else "no heartbeat", reinit=True)
+                    if (self._opened and self.cui_watch and drive.cui_id is not None
+                            and tick - drive.cui_stamp > self.cui_watch):
+                        self._set_fault(drive, f"absolute encoder CUI {drive.cui_id} silent for more than "
+                                               f"{self.cui_watch:g} s", reinit=True)
+            if self._opened and self.cui_watch and tick >= next_poll:
+                next_poll = tick + self.cui_timeout
+                for drive in self.drives:
+                    if drive.cui_id is not None and drive.counts is not None and not drive.recovering:
+                        self.network.send_message(drive.cui_id, bytes([ipos.CUI_POLL]))
             next_tick += self.sync_period
             self._stop.wait(max(0.0, next_tick - time.monotonic()))
 

@@ -137,9 +137,10 @@ register_backend(
 register_backend(
     "can", "modules.controller_manager.backends.can:CanBackend",
     "CiA 402 Technosoft iPOS drives over python-can + canopen, one bus per part",
-    Parameter("interface", str, "socketcan", "python-can interface (socketcan, pcan, virtual, …)"),
-    Parameter("channel", dict, {}, "CAN channel per part (TEO: leftArm=can3 rightArm=can2)",
-              metavar="PART=CHANNEL"),
+    Parameter("interface", str, "socketcan", "python-can interface (socketcan, pcan, virtual, zenoh: the bus "
+                                             "of `python -m modules.can_drives`, …)"),
+    Parameter("channel", dict, {}, "CAN channel per part (TEO: leftArm=can3 rightArm=can2; zenoh: the key "
+                                   "<prefix>/can/<channel>)", metavar="PART=CHANNEL"),
     Parameter("bitrate", int, 1_000_000, "CAN bit rate (bit/s)"),
     Parameter("sync-period", float, 0.02, "CAN SYNC period (s)"),
     Parameter("emulate", bool, False, "emulated iPOS drives on an in-process virtual bus per part "

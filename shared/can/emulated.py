@@ -1,39 +1,47 @@
-"""Emulated Technosoft iPOS drives on a python-can bus, for tests and demos without hardware.
+"""Emulated Technosoft iPOS drives and CUI absolute encoders on a python-can bus, for tests, demos
+and the `can_drives` module, without hardware.
 
 Each `EmulatedIpos` is a canopen `LocalNode` serving `ipos.object_dictionary` (SDO server, NMT
 slave, heartbeat producer from 0x1017) plus what a real drive adds: the CiA 402 state machine on
 the controlword, a PDO engine (RPDOs written into the dictionary, TPDOs with transmission type
 1..240 sent on every SYNC, event-driven ones (254/255) when their payload changes and again after
-their event timer; inhibit times are not enforced) and a motor model: in profile position
-the shaft follows a trapezoidal profile (0x6081/0x6083), in profile velocity it ramps to 0x60FF,
-in CSP it follows 0x607A limited by 0x6080, in external torque the current follows 0x201C and the
-shaft stands still. Software limits 0x607D bound every motion. Faults can be injected
-(`inject_fault` sets FAULT and the motion error register 0x2000, `stop_heartbeat`) to exercise the
-master's monitoring; a fault reset (controlword bit 7) clears them.
+their event timer; inhibit times are not enforced) and a motor model that advances with time (a
+thread at 100 Hz, like the drive's own control loop, not on bus accesses): in profile position the
+shaft follows a trapezoidal profile (0x6081/0x6083), in profile velocity it ramps to 0x60FF, in CSP
+it follows 0x607A limited by 0x6080, in external torque the current follows 0x201C and the shaft
+stands still. Software limits 0x607D bound every motion. Outside OPERATION ENABLED the motor
+stands and drops its target, so nothing commanded before a stop is carried out later.
 
-Beside each iPOS runs an `EmulatedCui`, TEO's absolute encoder on the joint (id + 100), reporting
-a configurable joint position, so a start-up can begin away from zero; the iPOS's own relative
-encoder powers up at 0 and only the master's copy (0x2081) makes the two agree.
+The drive is a heartbeat consumer (CiA 301 0x1016): once the master's heartbeat was seen, a
+silence longer than the consumer time is its fault reaction: quick stop, FAULT, EMCY 0x8130, MER
+bit "CAN error". A controller that dies mid-move therefore stops the arm.
 
-Run N drives in one process: `python -m modules.controller_manager.emulated_drive --channel X
---ids 21 22 23 --absolute 21=30 23=-20` (`--interface virtual` only reaches buses in the same
-process; use `udp_multicast` or a SocketCAN `vcan` channel to reach another process).
+Faults are injected by kind (`FAULTS`) and persist until cleared: an over-current keeps the drive
+in FAULT (a fault reset is refused while it lasts), a lost heartbeat silences 0x700+id, a bus
+disconnect cuts the drive and its CUI from the bus, a silent CUI stops answering polls, a power
+loss takes the drive off the bus and, when cleared, boots it with its dictionary at defaults and
+its relative encoder at 0 (as an NMT reset node does).
+
+Beside each iPOS runs an `EmulatedCui`, TEO's absolute encoder on the joint (id + 100). It
+reports where the joint really is (from the motor's position and the drive's units), so a
+controller that restarts re-reads the arm's true position; the iPOS's relative encoder powers up
+at 0 and only the master's copy (0x2081) makes the two agree.
 """
 from __future__ import annotations
 
-import argparse
 import logging
-import signal
 import struct
 import threading
 import time
 from collections.abc import Collection, Mapping, Sequence
+from typing import Any
 
 import canopen
 import numpy as np
 from canopen.profiles.p402 import State402
 
 from shared.can import ipos
+from shared.robot import load_robot
 from shared.robot.profile import trapezoid_step
 
 log = logging.getLogger(__name__)
@@ -42,6 +50,16 @@ STATE_BITS = {state: bits for state, (_mask, bits) in State402.SW_MASK.items()}
 SW_VOLTAGE_ENABLED, SW_REMOTE, SW_TARGET_REACHED, SW_SETPOINT_ACK = 0x10, 0x200, 0x400, 0x1000
 NMT_RESET_COMMANDS = (0x81, 0x82)
 SYNC_COB_ID = 0x80
+TICK = 0.01           # s between motor-model steps (the drive's loop is 1 ms; 10 ms is plenty here)
+
+FAULTS = {
+    "over-current": "drive fault: FAULT, MER over current, EMCY 0x2310; a fault reset is refused while it lasts",
+    "heartbeat": "the drive's heartbeat (0x700+id) stops; it still answers SDO",
+    "disconnect": "the drive and its CUI are cut from the bus (nothing in, nothing out)",
+    "cui": "the CUI absolute encoder stops answering polls",
+    "power": "the drive loses power (off the bus); cleared, it boots at defaults with its encoder at 0",
+}
+"""Injectable fault kinds and what each does, as the `can_drives` RPC lists them."""
 
 
 def next_state(state: str, controlword: int) -> str:
@@ -66,20 +84,26 @@ def next_state(state: str, controlword: int) -> str:
 
 
 class EmulatedIpos:
-    """One emulated iPOS drive attached to a canopen `Network`."""
+    """One emulated iPOS drive attached to a canopen `Network`; `counts_per_degree` (the joint's
+    gear and encoder, `DriveUnits.counts_per_degree`) tells its CUI where the joint is."""
 
-    def __init__(self, network: canopen.Network, node_id: int, position: int = 0) -> None:
+    def __init__(self, network: canopen.Network, node_id: int, position: int = 0, degrees: float = 0.0,
+                 counts_per_degree: float = 1.0) -> None:
         self.id = node_id
         self.network = network
         self.node = canopen.LocalNode(node_id, ipos.object_dictionary(node_id))
         network.add_node(self.node)
         self._lock = threading.RLock()
         self.state = "SWITCH ON DISABLED"
-        self.position = float(position)      # counts
+        self.position = float(position)      # counts of the relative encoder
+        self.counts_per_degree = counts_per_degree
+        self.zero = self.position - degrees * counts_per_degree    # encoder counts at joint 0°
         self.velocity = 0.0                  # counts/s
         self.current = 0                     # drive current units
         self.mer = self.der = 0              # motion / detailed error registers (0x2000 / 0x2002)
         self.pp_target = float(position)     # accepted profile-position target (counts)
+        self.faults: set[str] = set()        # injected and not cleared (FAULTS keys)
+        self.master_seen: float | None = None     # monotonic time of the master's last heartbeat
         self._controlword = 0
         self._mode = 0
         self._last = time.monotonic()
@@ -88,6 +112,7 @@ class EmulatedIpos:
         self.node.add_write_callback(self._on_write)
         network.subscribe(SYNC_COB_ID, self._on_sync)
         network.subscribe(0, self._on_nmt)
+        network.subscribe(0x700 + ipos.MASTER_NODE_ID, self._on_master_heartbeat)
         for n in range(4):
             network.subscribe(0x200 + 0x100 * n + node_id, self._on_rpdo)
 
@@ -105,9 +130,19 @@ class EmulatedIpos:
         self.node.data_store.setdefault(index, {})[sub] = self._var(index, sub).encode_raw(value)
 
     @property
+    def online(self) -> bool:
+        """On the bus and powered: frames reach it and leave it."""
+        return not self.faults & {"disconnect", "power"}
+
+    @property
     def mode(self) -> int:
         """Mode of operation in force (0x6061)."""
         return self._mode
+
+    @property
+    def degrees(self) -> float:
+        """Where the joint really is (what its CUI measures), whatever the relative encoder says."""
+        return (self.position - self.zero) / self.counts_per_degree
 
     @property
     def statusword(self) -> int:
@@ -146,19 +181,25 @@ class EmulatedIpos:
             if index == ipos.CONTROLWORD:
                 self._on_controlword(int(value))
             elif index == ipos.SET_ACTUAL_POSITION:
+                self.zero += float(value) - self.position
                 self.position = self.pp_target = float(value)
             elif index == ipos.MODES_OF_OPERATION:
                 self._mode = int(value)
                 self.pp_target, self.velocity = self.position, 0.0
                 self._set(ipos.TARGET_POSITION, int(round(self.position)))
+            elif index == ipos.HEARTBEAT_TIME and "heartbeat" in self.faults:
+                self.node.nmt.stop_heartbeat()       # canopen's NMT callback (before this one) restarted it
         if index in (ipos.CONTROLWORD, ipos.MODES_OF_OPERATION):
             self._send_event_tpdos()
 
     def _on_controlword(self, word: int) -> None:
         rising = word & ~self._controlword
         if self.state == "FAULT" and rising & ipos.CW_FAULT_RESET:
-            self.state = "SWITCH ON DISABLED"
-            self.mer = self.der = 0
+            if "over-current" in self.faults:
+                log.info("drive %d: fault reset refused, the over-current persists", self.id)
+            else:
+                self.state = "SWITCH ON DISABLED"
+                self.mer = self.der = 0
         else:
             self.state = next_state(self.state, word)
         if (self.state == "OPERATION ENABLED" and self.mode == ipos.OPMODE["pos"]
@@ -175,7 +216,7 @@ class EmulatedIpos:
         dt, self._last = min(now - self._last, 0.1), now
         mode = self.mode
         if self.state != "OPERATION ENABLED" or mode == ipos.OPMODE["idl"]:
-            self.velocity, self.current = 0.0, 0
+            self.velocity, self.current, self.pp_target = 0.0, 0, self.position
             return
         per_s = 1.0 / (ipos.SAMPLING_PERIOD * ipos.FIXED_16_16)
         accel = self._get(ipos.PROFILE_ACCELERATION) * per_s / ipos.SAMPLING_PERIOD
@@ -201,8 +242,32 @@ class EmulatedIpos:
         if clamped != self.position:
             self.position, self.velocity = clamped, 0.0
 
+    def tick(self, gap: float = 0.0) -> None:
+        """One step of the drive's own loop: the motor moves, the master's heartbeat is watched.
+        `gap`: seconds since the previous step; when this process itself stood still for half the
+        consumer time, its receive thread is behind too and a silence says nothing about the master."""
+        with self._lock:
+            self._advance()
+            consumer = self._get(ipos.CONSUMER_HEARTBEAT_TIME, 1)
+            timeout = (consumer & 0xFFFF) / 1000.0
+            if gap > timeout / 2 and self.master_seen is not None:
+                self.master_seen = time.monotonic()
+            lost = ("power" not in self.faults and timeout > 0 and consumer >> 16 == ipos.MASTER_NODE_ID
+                    and self.master_seen is not None and time.monotonic() - self.master_seen > timeout)
+            if lost:
+                self.master_seen = None             # one reaction per silence
+        if lost:
+            log.warning("drive %d: master heartbeat lost for %.0f ms: quick stop, FAULT", self.id, timeout * 1000)
+            self._fault(ipos.EMCY_HEARTBEAT, ipos.MER_CAN_ERROR)
+
+    def _on_master_heartbeat(self, can_id: int, data: bytearray, timestamp: float) -> None:
+        if self.online:
+            self.master_seen = time.monotonic()
+
     # -- PDO engine ----------------------------------------------------------------------------
     def _on_rpdo(self, can_id: int, data: bytearray, timestamp: float) -> None:
+        if not self.online:
+            return
         n = (can_id - self.id) // 0x100 - 2
         cob = self._get(0x1400 + n, 1)
         if cob & (1 << 31) or cob & 0x7FF != can_id:
@@ -228,7 +293,7 @@ class EmulatedIpos:
 
     def _on_sync(self, can_id: int, data: bytearray, timestamp: float) -> None:
         """Synchronous TPDOs; SYNC also paces the event timers of event-driven ones."""
-        if self.node.nmt.state != "OPERATIONAL":
+        if self.node.nmt.state != "OPERATIONAL" or not self.online:
             return
         for n in range(4):
             if 1 <= self._get(0x1800 + n, 2) <= 240 and (frame := self._tpdo_payload(n)):
@@ -238,7 +303,7 @@ class EmulatedIpos:
     def _send_event_tpdos(self, timers: bool = False) -> None:
         """Send event-driven TPDOs (types 254/255) whose payload changed, or (`timers`) whose
         event timer (ms, 0 = off) ran out since they were last sent."""
-        if self.node.nmt.state != "OPERATIONAL":
+        if self.node.nmt.state != "OPERATIONAL" or not self.online:
             return
         now = time.monotonic()
         for n in range(4):
@@ -254,64 +319,129 @@ class EmulatedIpos:
 
     # -- NMT and faults -----------------------------------------------------------------------
     def boot(self) -> None:
-        """Power-on: boot-up message, then PRE-OPERATIONAL (heartbeat per 0x1017)."""
+        """Power-on or reset node: the dictionary at its defaults, the relative encoder at 0 (the
+        joint stays where it is), boot-up message, then PRE-OPERATIONAL (heartbeat per 0x1017)."""
         with self._lock:
-            self.state = "SWITCH ON DISABLED"
+            self._advance()
+            self.node.data_store.clear()
+            self.zero -= self.position
+            self.position = self.pp_target = self.velocity = 0.0
+            self.state, self._mode, self._controlword, self.current = "SWITCH ON DISABLED", 0, 0, 0
+            self.mer = self.der = 0
+            self.master_seen = None
             self._sent.clear()
+        self.node.nmt.stop_heartbeat()
+        self.power_on()
+
+    def power_on(self) -> None:
+        """Boot-up message, then PRE-OPERATIONAL (its heartbeat from 0x1017, 0 by default)."""
         self.node.nmt.send_command(0x81)
         self.node.nmt.send_command(0x80)
 
     def _on_nmt(self, can_id: int, data: bytearray, timestamp: float) -> None:
-        if len(data) != 2:
+        if len(data) != 2 or not self.online:
             return
         command, target = data[0], data[1]
         if target not in (0, self.id):
             return
         if command in NMT_RESET_COMMANDS:
-            self._set(ipos.HEARTBEAT_TIME, 0)
             self.boot()
         elif command == 0x01:
             with self._lock:
                 self._sent.clear()
             self._send_event_tpdos()
 
-    def inject_fault(self, code: int = 0x2310, mer: int = ipos.MER_OVER_CURRENT) -> None:
-        """Drive fault (default: over-current): FAULT state, motion error register `mer`, EMCY
-        `code` (none when 0) and the event TPDOs (status, error registers)."""
+    def _fault(self, code: int, mer: int) -> None:
+        """Fault reaction: the motor stops, FAULT, motion error register `mer`, EMCY `code` (none
+        when 0) and the event TPDOs (status, error registers)."""
         with self._lock:
+            self._advance()
             self.state = "FAULT"
-            self.velocity = 0.0
+            self.velocity, self.pp_target = 0.0, self.position
             self.mer |= mer
-        if code:
+        if code and self.online:
             self.node.emcy.send(code, register=0x01)
         self._send_event_tpdos()
 
+    def inject_fault(self, code: int = 0x2310, mer: int = ipos.MER_OVER_CURRENT) -> None:
+        """A one-off drive fault (default: over-current) that a fault reset clears."""
+        self._fault(code, mer)
+
+    def inject(self, kind: str) -> None:
+        """Start a lasting fault of `kind` (a key of FAULTS) until `clear(kind)`."""
+        if kind not in FAULTS:
+            raise ValueError(f"unknown fault {kind!r}; known: {', '.join(FAULTS)}")
+        was_online = self.online
+        self.faults.add(kind)
+        if kind == "over-current":
+            self._fault(0x2310, ipos.MER_OVER_CURRENT)
+        elif kind == "heartbeat" or (was_online and not self.online):
+            self.node.nmt.stop_heartbeat()
+        if was_online and not self.online:
+            self.network.unsubscribe(self.node.sdo.rx_cobid, self.node.sdo.on_request)
+            self.network.unsubscribe(0, self.node.nmt.on_command)
+            if kind == "power":
+                with self._lock:
+                    self._advance()
+                    self.state, self.velocity, self.current = "NOT READY TO SWITCH ON", 0.0, 0
+        log.info("drive %d: fault %s injected", self.id, kind)
+
+    def clear(self, kind: str) -> None:
+        """End a lasting fault; the drive's state is what the fault left (a FAULT stays until the
+        master resets it), a restored power boots the drive."""
+        if kind not in self.faults:
+            return
+        was_online = self.online
+        self.faults.discard(kind)
+        if not was_online and self.online:
+            self.network.subscribe(self.node.sdo.rx_cobid, self.node.sdo.on_request)
+            self.network.subscribe(0, self.node.nmt.on_command)
+        if kind == "power" and self.online:
+            self.boot()
+        elif kind in ("heartbeat", "disconnect") and self.online and "heartbeat" not in self.faults:
+            self.node.nmt.start_heartbeat(self._get(ipos.HEARTBEAT_TIME))      # per 0x1017, as before
+        log.info("drive %d: fault %s cleared", self.id, kind)
+
     def stop_heartbeat(self) -> None:
         """Go silent on 0x700+id, as a drive that lost power or its CAN wiring would."""
-        self.node.nmt.stop_heartbeat()
+        self.inject("heartbeat")
+
+    def report(self) -> dict[str, Any]:
+        """State, mode, position (counts and joint degrees) and faults, as the drives' RPC shows it."""
+        with self._lock:
+            self._advance()
+            return {"id": self.id, "state": self.state, "nmt": self.node.nmt.state,
+                    "mode": next((m for m, code in ipos.OPMODE.items() if code == self._mode), self._mode),
+                    "counts": int(round(self.position)), "degrees": round(self.degrees, 4),
+                    "velocity": round(self.velocity / self.counts_per_degree, 4),
+                    "mer": self.mer, "mer_bits": ipos.bit_names(ipos.MER_BITS, self.mer),
+                    "faults": sorted(self.faults)}
 
     def close(self) -> None:
         self.node.nmt.stop_heartbeat()
 
 
 class EmulatedCui:
-    """A CUI absolute-encoder board on the joint: answers polls with `degrees` (joint degrees,
-    settable), sent as the sensor sees it: negated when mounted `reverse`, in [0, 360).
-    Only TEO's pull mode is emulated; push start/stop commands are logged and left unanswered."""
+    """A CUI absolute-encoder board on the joint of `drive`: answers polls with where the joint
+    is, sent as the sensor sees it: negated when mounted `reverse`, in [0, 360). Only TEO's pull
+    mode is emulated; push start/stop commands are logged and left unanswered."""
 
-    def __init__(self, network: canopen.Network, can_id: int, degrees: float = 0.0,
-                 reverse: bool = False) -> None:
-        self.network, self.id = network, can_id
-        self.degrees, self.reverse = float(degrees), reverse
+    def __init__(self, network: canopen.Network, can_id: int, drive: EmulatedIpos, reverse: bool = False) -> None:
+        self.network, self.id, self.drive = network, can_id, drive
+        self.reverse = reverse
         self.polls = 0
         network.subscribe(can_id, self._on_command)
+
+    @property
+    def degrees(self) -> float:
+        return self.drive.degrees
 
     @property
     def raw(self) -> float:
         return (-self.degrees if self.reverse else self.degrees) % 360.0
 
     def _on_command(self, can_id: int, data: bytearray, timestamp: float) -> None:
-        if not data:
+        if not data or self.drive.faults & {"cui", "disconnect"}:
             return
         if data[0] == ipos.CUI_POLL:
             self.polls += 1
@@ -320,28 +450,68 @@ class EmulatedCui:
             log.debug("CUI %d: command %d not emulated (pull mode only)", self.id, data[0])
 
 
-class EmulatedDrives:
-    """N emulated drives sharing one python-can bus (context manager), each with its CUI.
+def drive_units(robot: str) -> dict[int, ipos.DriveUnits]:
+    """Every drive of a robot file by CAN id."""
+    return {j.drive.can_id: ipos.DriveUnits(j.drive) for part in load_robot(robot).parts.values()
+            for j in part.joints if j.drive is not None}
 
-    `absolute`: joint degrees each drive's CUI reports (default 0); `cui_reverse`: drive ids whose
-    CUI is mounted reversed; `silent_cui`: drive ids whose CUI never answers (a broken board)."""
+
+class EmulatedDrives:
+    """N emulated drives sharing one python-can bus (context manager), each with its CUI, and
+    the thread that runs their motors.
+
+    `positions`: relative-encoder counts at power-on (default 0); `absolute`: joint degrees where
+    each joint is (what its CUI reports; default 0); `cui_reverse`: drive ids whose CUI is
+    mounted reversed; `silent_cui`: drive ids whose CUI never answers (a broken board); `robot`:
+    the robot file whose drives (by id) give gear and encoder, so the CUI follows the motor;
+    `bus_options`: further python-can keywords (a Zenoh session for the `zenoh` interface)."""
 
     def __init__(self, ids: Sequence[int], interface: str = "virtual", channel: str = "can0",
                  positions: Mapping[int, int] | None = None, absolute: Mapping[int, float] | None = None,
-                 cui_reverse: Collection[int] = (), silent_cui: Collection[int] = ()) -> None:
+                 cui_reverse: Collection[int] = (), silent_cui: Collection[int] = (), robot: str = "teo",
+                 bus_options: Mapping[str, Any] | None = None) -> None:
+        units = drive_units(robot)
+        if unknown := [i for i in ids if i not in units]:
+            raise ValueError(f"drive ids {unknown} are not in robot {robot!r} (its ids: {sorted(units)})")
         self.network = canopen.Network()
         self.network.NOTIFIER_CYCLE = 0.05      # bounds how long close() waits for the receive thread
-        self.network.connect(interface=interface, channel=channel, receive_own_messages=False)
-        self.drives = {i: EmulatedIpos(self.network, i, (positions or {}).get(i, 0)) for i in ids}
-        self.cuis = {i: EmulatedCui(self.network, i + ipos.CUI_ID_OFFSET, (absolute or {}).get(i, 0.0),
-                                    i in cui_reverse) for i in ids if i not in silent_cui}
+        self.network.connect(interface=interface, channel=channel, receive_own_messages=False,
+                             **dict(bus_options or {}))
+        self.drives = {i: EmulatedIpos(self.network, i, (positions or {}).get(i, 0), (absolute or {}).get(i, 0.0),
+                                       units[i].counts_per_degree) for i in ids}
+        self.cuis = {i: EmulatedCui(self.network, i + ipos.CUI_ID_OFFSET, self.drives[i], i in cui_reverse)
+                     for i in ids}
+        for i in silent_cui:
+            self.drives[i].inject("cui")
         for drive in self.drives.values():
-            drive.boot()
+            drive.power_on()
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, name=f"emulated-drives-{channel}", daemon=True)
+        self._thread.start()
 
     def __getitem__(self, node_id: int) -> EmulatedIpos:
         return self.drives[node_id]
 
+    def inject(self, node_id: int, kind: str) -> None:
+        """Start a lasting fault (FAULTS) on a drive (`cui`: on its CUI)."""
+        self.drives[node_id].inject(kind)
+
+    def clear(self, node_id: int, kind: str | None = None) -> None:
+        """End one lasting fault of a drive, or all of them."""
+        for k in [kind] if kind else sorted(self.drives[node_id].faults):
+            self.drives[node_id].clear(k)
+
+    def _run(self) -> None:
+        last = next_tick = time.monotonic()
+        while not self._stop.wait(max(0.0, next_tick - time.monotonic())):
+            now = time.monotonic()
+            for drive in self.drives.values():
+                drive.tick(now - last)
+            last, next_tick = now, max(next_tick + TICK, now)
+
     def close(self) -> None:
+        self._stop.set()
+        self._thread.join(timeout=1.0)
         for drive in self.drives.values():
             drive.close()
         self.network.disconnect()
@@ -351,36 +521,3 @@ class EmulatedDrives:
 
     def __exit__(self, *exc: object) -> None:
         self.close()
-
-
-def main(argv: Sequence[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(prog="python -m modules.controller_manager.emulated_drive",
-                                     description="Run emulated Technosoft iPOS drives on a CAN bus.")
-    parser.add_argument("--interface", default="virtual", help="python-can interface (virtual, udp_multicast, socketcan)")
-    parser.add_argument("--channel", required=True, help="python-can channel")
-    parser.add_argument("--ids", type=int, nargs="+", required=True, help="CANopen node ids, e.g. 21 22 23")
-    parser.add_argument("--absolute", nargs="*", default=[], metavar="ID=DEG",
-                        help="joint position (deg) the CUI beside drive ID reports, e.g. 21=30")
-    parser.add_argument("--cui-reverse", type=int, nargs="*", default=[], metavar="ID",
-                        help="drive ids whose CUI is mounted reversed (TEO's cui reverse flag)")
-    parser.add_argument("--log-level", default="INFO")
-    args = parser.parse_args(argv)
-    absolute = {}
-    for item in args.absolute:
-        try:
-            node_id, degrees = item.split("=")
-            absolute[int(node_id)] = float(degrees)
-        except ValueError:
-            parser.error(f"--absolute {item!r}: expected ID=DEG, e.g. 21=30")
-    logging.basicConfig(level=args.log_level, format="%(asctime)s %(name)s %(levelname)s %(message)s")
-    stop = threading.Event()
-    for sig in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(sig, lambda *_: stop.set())
-    with EmulatedDrives(args.ids, interface=args.interface, channel=args.channel, absolute=absolute,
-                        cui_reverse=args.cui_reverse):
-        log.info("emulating iPOS drives %s on %s:%s", args.ids, args.interface, args.channel)
-        stop.wait()
-
-
-if __name__ == "__main__":
-    main()

@@ -1,0 +1,1 @@
+"""Emulated CAN drives as their own module (see module.py)."""
