@@ -3,7 +3,8 @@ RPC → interrupt → close.
 
 A module subclass holds only its own logic; the session, presence, the `<name>/rpc` vocabulary
 with `help` / `status` / `quit`, signals and logging live here. SIGINT or SIGTERM, or `quit`
-over RPC, end `main()` within one period plus close time (well under a second for a sane update).
+over RPC, end `main()` within one period plus close time (well under a second for a sane update;
+a bus that does not close within `CLOSE_TIMEOUT` is logged and the process exits without it).
 
 Which thread runs what:
 - `add_arguments`, `configure`, `update` (every `period` s), `interrupt` and `close` run on the
@@ -13,7 +14,11 @@ Which thread runs what:
   sample: keep it short and never block it (a `Subscriber` without a callback queues samples for
   `update` to read instead);
 - RPC handlers run on one worker thread per served key, so a slow command on one key never holds
-  up another key; state they share with `update` is replaced whole or guarded by a lock.
+  up another key; a command declared longer than an ordinary one (`timeout=` above the default,
+  e.g. `wait`) runs on a thread of its own, so `stop` is answered while it runs. State handlers
+  share with `update` or with each other is replaced whole or guarded by a lock. Requests above
+  their command's size limit, malformed, or past their deadline are refused before a handler
+  runs, and counted in `status` (`rpc_refused`).
 
 Exit code: 0 after a clean stop, 1 when `configure` raised, 2 when the router cannot be reached;
 a module that ends on its own with a result sets `self.exit_code` and calls `self.stop()` (the
@@ -33,6 +38,11 @@ from typing import Any, ClassVar, Sequence
 
 from shared.bus import BusSettings, Node, Vocabulary, join, validate_chunk
 from shared.contracts import keys
+
+
+CLOSE_TIMEOUT = 2.0
+"""Seconds the bus may take to close at exit (about 10 ms when well, up to 1 s for replies still on
+their way out): Zenoh's session close was seen to hang, rarely, until whoever waited killed it."""
 
 
 class Module:
@@ -142,9 +152,22 @@ class Module:
         finally:
             self.interrupt()
             self.close()
+            watchdog = threading.Timer(CLOSE_TIMEOUT, self._exit_unclosed)
+            watchdog.daemon = True
+            watchdog.start()
             self.node.close()
+            watchdog.cancel()
             self.log.info("closed")
         return self.exit_code
+
+    def _exit_unclosed(self) -> None:
+        """Ends a process whose bus did not close in time: its own resources are released by now,
+        and a module that never exits is worse for a supervisor than one that exits unclosed."""
+        self.log.error("the bus did not close within %g s: exiting without it", CLOSE_TIMEOUT)
+        for handler in logging.getLogger().handlers:
+            handler.flush()
+        sys.stdout.flush()
+        os._exit(self.exit_code)
 
     def _loop(self) -> None:
         next_t = time.monotonic()
@@ -163,7 +186,8 @@ class Module:
 
     def _status(self) -> dict[str, Any]:
         return {"name": self.args.name, "prefix": self.prefix, "period": self.period,
-                "updates": self.updates, "pid": os.getpid(), **self.status()}
+                "updates": self.updates, "pid": os.getpid(), "rpc_refused": dict(self.node.refused),
+                **self.status()}
 
     def _quit(self) -> str:
         self._stop.set()

@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from shared.contracts.rollouts import RolloutPool, RolloutRequest
+from shared.contracts.rollouts import ROLLOUT_TIMEOUT, RolloutPool, RolloutRequest
 from shared.bus import Node
 
 from .features import FeatureMap
@@ -31,7 +31,7 @@ class SimRollouts:
     features: FeatureMap
     prefix: str = "teoSim"
     substeps: int = 10
-    timeout: float = 30.0
+    timeout: float = ROLLOUT_TIMEOUT
     rollouts: int = 0
     seconds: float = 0.0
     workers: set[str] = field(default_factory=set)

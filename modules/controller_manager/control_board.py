@@ -72,6 +72,7 @@ from modules.controller_manager.backends.base import (ACCELERATION_BOUND, Backen
                                                       LimitError, Setting)
 from modules.controller_manager.trajectory import Plan, Refused
 from shared.bus import Node, RpcError, Vocabulary, join
+from shared.bus.rpc import DEFAULT_TIMEOUT
 from shared.contracts import estop, keys
 from shared.contracts.board import (FORCE_IDLE, JointCommand, JointState, JointTrajectory, Mode, TrajectoryProgress,
                                     TrajectoryResult, TrajectoryStatus)
@@ -174,7 +175,9 @@ class ControlBoard:
         self._on_estop(estop.newest(kept))
         self.node.serve_typed(keys.estop_state(self.prefix, self.part), estop.EStopQuery, lambda _: self.estop)
         self.node.serve(keys.part_rpc(self.prefix, self.part), self.vocabulary)
-        self.node.serve_typed(keys.part_trajectory(self.prefix, self.part), JointTrajectory, self.execute)
+        # a trajectory queued behind another for longer than an ordinary command's timeout is not started late
+        self.node.serve_typed(keys.part_trajectory(self.prefix, self.part), JointTrajectory, self.execute,
+                              timeout=DEFAULT_TIMEOUT)
 
     def close(self) -> None:
         with self._lock:

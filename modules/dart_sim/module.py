@@ -23,7 +23,7 @@ from shared.bus.node import BurstLog
 from shared.contracts import keys
 from shared.contracts.board import JointCommand, JointState
 from shared.contracts.camera import Image
-from shared.contracts.rollouts import RolloutReply, RolloutRequest
+from shared.contracts.rollouts import ROLLOUT_TIMEOUT, RolloutReply, RolloutRequest
 from shared.contracts.sim import SceneState
 from shared.module import Module
 from shared.robot import load_robot
@@ -54,8 +54,9 @@ class DartSim(Module):
         self.rejected = {p: 0 for p in self.world.parts}
         self._warn = BurstLog(self.log)
         self.rollout = Rollout(choose_kinematics(self.world.skel, self.world.robot))
-        self.node.serve_typed(keys.rollout_worker(self.prefix, args.name), RolloutRequest, self._rollout)
-        self.node.serve_typed(keys.rollout(self.prefix), RolloutRequest, self._rollout)
+        self.node.serve_typed(keys.rollout_worker(self.prefix, args.name), RolloutRequest, self._rollout,
+                             timeout=ROLLOUT_TIMEOUT)
+        self.node.serve_typed(keys.rollout(self.prefix), RolloutRequest, self._rollout, timeout=ROLLOUT_TIMEOUT)
         self._wall_t0 = self._sim_t0 = None
         self.states = {p: self.node.publisher(keys.hw_state(self.prefix, p), JointState) for p in self.world.parts}
         self.setpoints = self.node.subscriber(keys.hw_setpoint(self.prefix, "*"), JointCommand, depth=64,

@@ -1,6 +1,7 @@
 """A rollout worker: the scene's world, never stepped, answering rollouts on
 `<prefix>/rollout/<name>` for the planner's pool. Run as many as there are cores to spare, on this
-host or another (`--connect`); the pool finds them by their `@meta` and balances over them.
+host or another (`--connect`); the pool finds them by their `@meta`, balances over them, and
+watches their `@alive` tokens, so a worker that dies mid-batch has its chunk rolled out by another.
 """
 from __future__ import annotations
 
@@ -8,7 +9,7 @@ import argparse
 from typing import Any
 
 from shared.contracts import keys
-from shared.contracts.rollouts import RolloutReply, RolloutRequest
+from shared.contracts.rollouts import ROLLOUT_TIMEOUT, RolloutReply, RolloutRequest
 from shared.module import Module
 from shared.robot import load_robot
 from shared.scene import load_scene
@@ -31,7 +32,8 @@ class RolloutWorker(Module):
         self.snapshot = world.snapshot()
         self.rollout = Rollout(choose_kinematics(world.skel, world.robot))
         self.rollouts = 0
-        self.node.serve_typed(keys.rollout_worker(self.prefix, args.name), RolloutRequest, self._rollout)
+        self.node.serve_typed(keys.rollout_worker(self.prefix, args.name), RolloutRequest, self._rollout,
+                              timeout=ROLLOUT_TIMEOUT)
 
     def _rollout(self, request: RolloutRequest) -> RolloutReply:
         reply = self.rollout.run(request, self.snapshot)

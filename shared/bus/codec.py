@@ -9,6 +9,7 @@ Anything a receiver cannot trust raises `DecodeError` naming the key and the rea
 from __future__ import annotations
 
 import enum
+import math
 import time
 import types
 import typing
@@ -113,7 +114,7 @@ def _enc_hook(obj: Any) -> Any:
     if isinstance(obj, np.ndarray):
         if obj.dtype.kind not in _ALLOWED_KINDS:
             raise TypeError(f"cannot send an array of dtype {obj.dtype}")
-        arr = np.ascontiguousarray(obj, dtype=obj.dtype.newbyteorder("<"))
+        arr = obj.astype(obj.dtype.newbyteorder("<"), order="C", copy=False)   # keeps a 0-d shape
         return {"dtype": arr.dtype.str, "shape": list(arr.shape), "data": arr.tobytes()}
     if isinstance(obj, np.generic):
         return obj.item()
@@ -124,16 +125,19 @@ def array_from_wire(obj: Any) -> np.ndarray:
     """Rebuilds an array from its wire map, checking dtype, shape and size before trusting it."""
     if not isinstance(obj, dict) or set(obj) != {"dtype", "shape", "data"}:
         raise DecodeError(f"expected an array map {{dtype, shape, data}}, got {type(obj).__name__}")
-    try:
-        dtype = np.dtype(obj["dtype"])
-    except TypeError as exc:
-        raise DecodeError(f"bad array dtype {obj['dtype']!r}") from exc
+    name = obj["dtype"]
+    try:                      # numpy reads lists, tuples and dicts as record types: only strings here
+        dtype = np.dtype(name) if isinstance(name, str) else None
+    except (TypeError, ValueError, SyntaxError):
+        dtype = None
+    if dtype is None:
+        raise DecodeError(f"bad array dtype {name!r}: a numpy dtype string such as '<f8' is expected")
     shape = obj["shape"]
     if dtype.kind not in _ALLOWED_KINDS:
         raise DecodeError(f"array dtype {dtype} not allowed")
-    if not isinstance(shape, list) or not all(isinstance(n, int) and n >= 0 for n in shape):
+    if not isinstance(shape, list) or not all(type(n) is int and n >= 0 for n in shape):
         raise DecodeError(f"bad array shape {shape!r}")
-    count = int(np.prod(shape, dtype=np.int64)) if shape else 1
+    count = math.prod(shape)                          # exact: a hostile shape must not wrap around
     if count * dtype.itemsize > MAX_ARRAY_BYTES:
         raise DecodeError(f"array of {count * dtype.itemsize} bytes exceeds the {MAX_ARRAY_BYTES}-byte limit")
     data = obj["data"]
@@ -180,6 +184,8 @@ def decode(payload: bytes, cls: type[T], encoding: str | None = None, where: str
         return decoder.decode(payload)
     except (msgspec.DecodeError, msgspec.ValidationError) as exc:
         raise DecodeError(f"{prefix}{schema_of(cls)}: {exc}") from None
+    except RecursionError:                 # a few kB of nested arrays: reject, never crash the reader
+        raise DecodeError(f"{prefix}{schema_of(cls)}: nested too deep to decode") from None
 
 
 def pack_header(seq: int, source: str) -> bytes:

@@ -7,11 +7,15 @@ through `.matching`, state streams use ring buffers and late joiners get the las
 """
 from __future__ import annotations
 
+import inspect
 import logging
 import os
+import queue
 import socket
 import threading
 import time
+import weakref
+from contextlib import contextmanager
 from itertools import count
 from typing import Any, Callable, Generic, Iterator, TypeVar
 
@@ -23,14 +27,20 @@ from shared.bus import codec
 from shared.bus.codec import DecodeError, Header, decode, encode, encoding_of, pack_header, schema_of
 from shared.bus.keys import alive_key, meta_key, validate_chunk, validate_key
 from shared.bus.messages import RpcReply, RpcRequest
-from shared.bus.rpc import NoAnswer, RpcError, Vocabulary
+from shared.bus.rpc import DEFAULT_TIMEOUT, MAX_REQUEST_BYTES, MAX_WORDS, Command, NoAnswer, RpcError, Vocabulary
 from shared.bus.settings import BusSettings, open_session
-from shared.bus.words import parse_words
+from shared.bus.words import WordsError, parse_words
 
 T = TypeVar("T", bound=msgspec.Struct)
 R = TypeVar("R", bound=msgspec.Struct)
 _TEXT_ENCODINGS = ("text/plain", "zenoh/string")
 _REPLY_ENCODING = zenoh.Encoding(encoding_of(RpcReply))
+QUEUE_DEPTH = 256
+"""Queries waiting on one key; more are refused at once (a deadline answers stale ones quickly)."""
+LONG_COMMANDS = 4
+"""Long commands (declared longer than an ordinary one) that may run at once on one key."""
+_HEAD = 256
+"""Bytes of a text request read to find its command before the whole is parsed."""
 META_VERSION = 2
 """The `@meta/<name>` reply's format: 2 added `meta` and `schemas` (kind → key → schema)."""
 
@@ -248,9 +258,11 @@ class Node:
         self._queriers: dict[tuple[str, float], zenoh.Querier] = {}
         self._busy = threading.Condition()   # counts queries being answered, so close() lets them finish
         self._inflight = 0
+        self.refused: dict[str, int] = {}    # served key → requests refused unrun (too large, malformed, late)
         self._closed = False
         self._started = time.time()
         self._token: zenoh.LivelinessToken | None = None
+        self._presence: Presence | None = None
         if presence:
             self.announce()
 
@@ -272,49 +284,113 @@ class Node:
 
     # -- RPC -----------------------------------------------------------------------------------
     def serve(self, key: str, vocabulary: Vocabulary) -> None:
-        """Answers word commands on `key` from `vocabulary` (msgpack RpcRequest, or plain text)."""
+        """Answers word commands on `key` from `vocabulary` (msgpack RpcRequest, or plain text).
+
+        Each request is held to its command's declaration before anything runs: its size before it
+        is parsed, its words, its time in the queue. A command declared longer than an ordinary one
+        (`wait 30`) runs on a thread of its own, so `stop` is still answered while it waits.
+        """
         self.keys["rpc"][validate_key(key)] = schema_of(RpcRequest)
         warn = BurstLog(self.log)
+        long_slots = threading.BoundedSemaphore(LONG_COMMANDS)
 
-        def handle(query: zenoh.Query) -> None:
+        def answer(query: zenoh.Query, reply: RpcReply) -> None:
             try:
-                payload = query.payload.to_bytes() if query.payload is not None else b""
-                words = self._request_words(key, payload, query.encoding)
-                reply = RpcReply(ok=True, value=codec.plain(vocabulary.dispatch(words, len(payload))))
-            except DecodeError as exc:
-                warn(f"bad request on {exc}")
-                reply = RpcReply(ok=False, error=str(exc))
+                query.reply(key, encode(reply), encoding=_REPLY_ENCODING)
+            except zenoh.ZError:                 # the session closed under a long command
+                pass
+
+        def run(cmd: Command, args: list[Any]) -> RpcReply:
+            try:
+                return RpcReply(ok=True, value=codec.plain(cmd.handler(*args)))
             except RpcError as exc:
-                reply = RpcReply(ok=False, error=str(exc))
+                return RpcReply(ok=False, error=str(exc))
+            except ValueError as exc:            # an argument the handler cannot take: the caller's error
+                return RpcReply(ok=False, error=f"{cmd.usage()}: {exc}")
             except Exception as exc:  # a handler bug answers [fail] and the module keeps serving
                 self.log.exception("%s: command failed", key)
-                reply = RpcReply(ok=False, error=f"internal error: {type(exc).__name__}: {exc}")
-            query.reply(key, encode(reply), encoding=_REPLY_ENCODING)
+                return RpcReply(ok=False, error=f"internal error: {type(exc).__name__}: {exc}")
+
+        def run_long(query: zenoh.Query, cmd: Command, args: list[Any]) -> None:
+            try:
+                with self._answering(), query:
+                    answer(query, run(cmd, args))
+            finally:
+                long_slots.release()
+
+        def handle(query: zenoh.Query, waited: float) -> None:
+            try:
+                payload = query.payload.to_bytes() if query.payload is not None else b""
+                cmd, args = vocabulary.prepare(self._request_words(key, vocabulary, payload, query.encoding),
+                                               len(payload))
+                if waited > cmd.timeout:
+                    raise RpcError(f"{cmd.usage()}: not run, it waited {waited:.1f} s in the queue, "
+                                   f"beyond its {cmd.timeout:g} s deadline")
+                if cmd.timeout > DEFAULT_TIMEOUT and not long_slots.acquire(blocking=False):
+                    raise RpcError(f"{cmd.usage()}: {LONG_COMMANDS} long commands already run on {key}")
+            except (DecodeError, WordsError, RpcError) as exc:
+                self.refused[key] = self.refused.get(key, 0) + 1
+                warn(f"{key}: refused a request: {exc} [{self.refused[key]} refused so far]")
+                with query:
+                    answer(query, RpcReply(ok=False, error=str(exc)))
+                return
+            if cmd.timeout > DEFAULT_TIMEOUT:
+                threading.Thread(target=run_long, args=(query, cmd, args), name=f"rpc:{key}:{cmd.usage()}",
+                                 daemon=True).start()
+                return
+            with query:
+                answer(query, run(cmd, args))
 
         self._serve_raw(key, handle)
 
     @staticmethod
-    def _request_words(key: str, payload: bytes, encoding: zenoh.Encoding | None) -> list[Any]:
+    def _request_words(key: str, vocabulary: Vocabulary, payload: bytes,
+                       encoding: zenoh.Encoding | None) -> list[Any]:
+        """The request's words, refused unread when larger than its command (or any command) takes."""
         encoding = str(encoding) if encoding is not None else ""
         if encoding.startswith(_TEXT_ENCODINGS):
-            return parse_words(payload.decode("utf-8", "replace"))
-        return decode(payload, RpcRequest, where=key).words
+            vocabulary.check_size(payload[:_HEAD].decode("utf-8", "replace").split(), len(payload))
+            return parse_words(payload.decode("utf-8", "replace"), max_words=MAX_WORDS)
+        vocabulary.check_size([], len(payload))
+        schema = encoding if encoding.startswith(f"{codec.MSGPACK};") else None   # one that names none may be words
+        return decode(payload, RpcRequest, schema, where=key).words
 
-    def serve_typed(self, key: str, request_cls: type[T], handler: Callable[[T], msgspec.Struct]) -> None:
-        """Answers typed requests (e.g. a rollout batch) with a typed reply; errors become reply_err."""
+    def serve_typed(self, key: str, request_cls: type[T], handler: Callable[[T], msgspec.Struct],
+                    timeout: float | None = None) -> None:
+        """Answers typed requests (e.g. a rollout batch) with a typed reply; errors become reply_err.
+
+        A request larger than `request_cls.max_bytes` (a ClassVar; `MAX_REQUEST_BYTES` without one)
+        is refused before it is decoded, and one that waited longer than `timeout` s in the queue is
+        refused unrun, as its client has given up.
+        """
         self.keys["rpc"][validate_key(key)] = schema_of(request_cls)
+        limit: int = getattr(request_cls, "max_bytes", MAX_REQUEST_BYTES)
+        warn = BurstLog(self.log)
 
-        def handle(query: zenoh.Query) -> None:
-            try:
-                request = decode(query.payload.to_bytes() if query.payload is not None else b"",
-                                 request_cls, where=key)
-                result = handler(request)
-                query.reply(key, encode(result), encoding=encoding_of(type(result)))
-            except (RpcError, DecodeError, ValueError) as exc:
-                query.reply_err(str(exc))
-            except Exception as exc:
-                self.log.exception("%s: request failed", key)
-                query.reply_err(f"internal error: {type(exc).__name__}: {exc}")
+        def handle(query: zenoh.Query, waited: float) -> None:
+            with query:
+                try:
+                    payload = query.payload.to_bytes() if query.payload is not None else b""
+                    if len(payload) > limit:
+                        raise RpcError(f"{key}: a {schema_of(request_cls)} request of {len(payload)} bytes "
+                                       f"exceeds its {limit}-byte limit")
+                    if timeout is not None and waited > timeout:
+                        raise RpcError(f"{key}: not run, the request waited {waited:.1f} s in the queue, "
+                                       f"beyond its {timeout:g} s deadline")
+                    request = decode(payload, request_cls, where=key)
+                except (RpcError, DecodeError) as exc:
+                    self.refused[key] = self.refused.get(key, 0) + 1
+                    warn(f"{key}: refused a request: {exc} [{self.refused[key]} refused so far]")
+                    query.reply_err(str(exc))
+                    return
+                try:
+                    result = handler(request)
+                    query.reply(key, encode(result), encoding=encoding_of(type(result)))
+                except (RpcError, ValueError) as exc:
+                    query.reply_err(str(exc))
+                except Exception as exc:
+                    self.log.exception("%s: request failed", key)
+                    query.reply_err(f"internal error: {type(exc).__name__}: {exc}")
 
         self._serve_raw(key, handle)
 
@@ -338,28 +414,55 @@ class Node:
                 raise RpcError(f"{key}: malformed reply: {exc}") from None
         raise NoAnswer(f"no module answers on {key} within {timeout:g} s")
 
-    def _serve_raw(self, key: str, handle: Callable[[zenoh.Query], None]) -> None:
-        queryable = self.session.declare_queryable(key, zenoh.handlers.FifoChannel(256))
+    @contextmanager
+    def _answering(self) -> Iterator[None]:
+        """Counts a query being answered, so close() lets it finish."""
+        with self._busy:
+            self._inflight += 1
+        try:
+            yield
+        finally:
+            with self._busy:
+                self._inflight -= 1
+                self._busy.notify_all()
 
-        def worker() -> None:
+    def _serve_raw(self, key: str, handle: Callable[[zenoh.Query, float], None]) -> None:
+        """Queries on `key` answered in order by one worker thread: `handle(query, seconds it waited)`.
+
+        A receiver thread takes each query from Zenoh as it arrives, stamps it and queues it, so a
+        deadline counts the time spent waiting and a full queue is refused at once. (A Zenoh
+        callback would save that thread but runs on a non-daemon thread that keeps an unclosed
+        session's process from exiting.)
+        """
+        queryable = self.session.declare_queryable(key, zenoh.handlers.FifoChannel(QUEUE_DEPTH))
+        pending: queue.SimpleQueue[tuple[zenoh.Query, float] | None] = queue.SimpleQueue()   # C: the fast one
+
+        def receiver() -> None:
             while True:
                 try:
                     query = queryable.recv()
-                except zenoh.ZError:      # the session closed: this worker's life is over
+                except zenoh.ZError:      # the session closed: so is the worker, once it is told
+                    pending.put(None)
                     return
-                with self._busy:
-                    self._inflight += 1
-                try:
-                    with query:
-                        handle(query)
-                finally:
-                    with self._busy:
-                        self._inflight -= 1
-                        self._busy.notify_all()
+                if pending.qsize() < QUEUE_DEPTH:
+                    pending.put((query, time.monotonic()))
+                    continue
+                with query:
+                    query.reply_err(f"{key}: {QUEUE_DEPTH} requests are already waiting; try again later")
 
-        thread = threading.Thread(target=worker, name=f"rpc:{key}", daemon=True)
-        thread.start()
-        self._workers.append(thread)
+        def worker() -> None:
+            while (item := pending.get()) is not None and not self._closed:
+                query, t_arrived = item
+                with self._answering():
+                    try:
+                        handle(query, time.monotonic() - t_arrived)
+                    except Exception:     # a bug here must not leave the key answering nothing
+                        self.log.exception("%s: a query could not be answered", key)
+
+        for fn, role in ((receiver, "in"), (worker, "rpc")):
+            thread = threading.Thread(target=fn, name=f"{role}:{key}", daemon=True)
+            thread.start()
+            self._workers.append(thread)
 
     # -- presence ------------------------------------------------------------------------------
     def announce(self) -> None:
@@ -368,11 +471,12 @@ class Node:
             self._serve_raw(meta_key(self.name), self._reply_meta)
             self._token = self.session.liveliness().declare_token(alive_key(self.name))
 
-    def _reply_meta(self, query: zenoh.Query) -> None:
+    def _reply_meta(self, query: zenoh.Query, waited: float) -> None:
         info = {"name": self.name, "pid": os.getpid(), "host": socket.gethostname(),
                 "started": self._started, "meta": META_VERSION, "keys": {k: sorted(v) for k, v in self.keys.items()},
                 "schemas": {k: dict(sorted(v.items())) for k, v in self.keys.items()}}
-        query.reply(meta_key(self.name), codec.pack(info), encoding="application/msgpack")
+        with query:
+            query.reply(meta_key(self.name), codec.pack(info), encoding="application/msgpack")
 
     def live_modules(self, timeout: float = 1.0) -> dict[str, dict[str, Any]]:
         """Live modules with what each declares (pid, host, keys), from their `@meta` replies.
@@ -388,7 +492,10 @@ class Node:
         return found
 
     def watch_presence(self) -> "Presence":
-        return Presence(self)
+        """The node's one view of who is alive (a liveliness subscriber shared by every caller)."""
+        if self._presence is None:
+            self._presence = Presence(self)
+        return self._presence
 
     # -- life ----------------------------------------------------------------------------------
     def _on_close(self, fn: Callable[[], None]) -> None:
@@ -417,22 +524,43 @@ class Node:
 
 
 class Presence:
-    """Live module names, kept current by a liveliness subscriber (history: tokens already there)."""
+    """Live module names, kept current by a liveliness subscriber (history: tokens already there).
+
+    `on_leave` callbacks hear of a module whose token vanished (it closed, was killed, or its link
+    was lost) the moment Zenoh does, on Zenoh's thread: they must be quick and never block. A
+    bound method is held weakly, so a listener (a rollout pool) ends with its owner.
+    """
 
     def __init__(self, node: Node) -> None:
         self.alive: set[str] = set()
         self._changed = threading.Condition()
-        node.session.liveliness().declare_subscriber("@alive/*", self._on_token, history=True)
+        self._on_leave: list[Callable[[], Callable[[str], None] | None]] = []   # references to listeners
+        self._log = node.log
+        self._sub = node.session.liveliness().declare_subscriber("@alive/*", self._on_token, history=True)
         node._on_close(self._wake)
+
+    def on_leave(self, callback: Callable[[str], None]) -> None:
+        ref = weakref.WeakMethod(callback) if inspect.ismethod(callback) else lambda: callback
+        with self._changed:
+            self._on_leave.append(ref)   # type: ignore[arg-type]
 
     def _on_token(self, sample: zenoh.Sample) -> None:
         name = str(sample.key_expr).rsplit("/", 1)[-1]
+        left = sample.kind != zenoh.SampleKind.PUT
         with self._changed:
-            if sample.kind == zenoh.SampleKind.PUT:
-                self.alive.add(name)
-            else:
+            if left:
                 self.alive.discard(name)
+                self._on_leave = [ref for ref in self._on_leave if ref() is not None]
+            else:
+                self.alive.add(name)
             self._changed.notify_all()
+            listeners = [ref() for ref in self._on_leave] if left else []
+        for callback in listeners:
+            try:
+                if callback is not None:
+                    callback(name)
+            except Exception:      # one listener's bug must not deafen the others
+                self._log.exception("presence listener failed on %s leaving", name)
 
     def _wake(self) -> None:
         with self._changed:

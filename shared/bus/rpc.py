@@ -5,6 +5,9 @@ Each command is declared once with what it is (`Vocabulary.add`): read-only or c
 an access policy grants viewers and operators), how long it may take before a client gives up
 (long-running commands such as `wait` declare their own timeout), and the largest request it
 takes. `help` replies every declaration, so a client can tell all of this without a guess.
+The server enforces the same declaration: a request above its command's limit is refused before
+it is parsed, and one that waited in the queue beyond its command's timeout is not run (its client
+has given up); commands declared longer than `DEFAULT_TIMEOUT` run on their own threads.
 """
 from __future__ import annotations
 
@@ -12,10 +15,15 @@ import inspect
 from dataclasses import dataclass
 from typing import Any, Callable, Literal
 
+from shared.bus.words import MAX_DEPTH, measure
+
 DEFAULT_TIMEOUT = 2.0
 """Seconds a client waits for an ordinary command's reply."""
 MAX_REQUEST_BYTES = 64 * 1024
 """The largest request an ordinary command takes; a command taking more declares it."""
+MAX_WORDS = 4096
+"""The most words a request may carry, nested ones included: no command takes more, and parsing
+more would hold the key's worker for nothing."""
 
 
 class RpcError(RuntimeError):
@@ -106,11 +114,35 @@ class Vocabulary:
                 return cmd, words[n:]
         raise RpcError(f"unknown command {' '.join(head[:2])!r}; try 'help'")
 
-    def dispatch(self, words: list[Any], size: int = 0) -> Any:
-        """Runs the command the words name; `size` is the request's bytes, checked against its limit."""
+    @property
+    def max_bytes(self) -> int:
+        """The largest request any command takes: what may be read before the command is known."""
+        return max(c.max_bytes for c in self._commands.values())
+
+    def check_size(self, head: list[str], size: int) -> None:
+        """Refuses a request of `size` bytes before it is parsed: against the limit of the command its
+        leading words name, or the largest limit when they name none (yet)."""
+        cmd = next((c for n in range(min(len(head), self._longest), 0, -1)
+                    if (c := self._commands.get(tuple(head[:n]))) is not None), None)
+        limit, what = (cmd.max_bytes, cmd.usage()) if cmd is not None else (self.max_bytes, "every command")
+        if size > limit:
+            raise RpcError(f"{what}: a request of {size} bytes exceeds the {limit}-byte limit")
+
+    def prepare(self, words: list[Any], size: int = 0) -> tuple[Command, list[Any]]:
+        """The command the words name and its arguments, checked against its declaration: `size`
+        (the request's bytes) against its limit, the number of words, the handler's arity."""
         cmd, args = self.find(words)
         if size > cmd.max_bytes:
             raise RpcError(f"{cmd.usage()}: a request of {size} bytes exceeds its {cmd.max_bytes}-byte limit")
+        count, depth = measure(words)
+        if count > MAX_WORDS or depth > MAX_DEPTH:
+            raise RpcError(f"{cmd.usage()}: a request of {count} words nested {depth} deep exceeds the limits "
+                           f"({MAX_WORDS} words, {MAX_DEPTH} deep)")
         if not cmd.fewest <= len(args) <= cmd.most:
             raise RpcError(f"usage: {cmd.usage()}")
+        return cmd, args
+
+    def dispatch(self, words: list[Any], size: int = 0) -> Any:
+        """Runs the command the words name (checked as `prepare` does)."""
+        cmd, args = self.prepare(words, size)
         return cmd.handler(*args)
