@@ -93,7 +93,7 @@ class CanDrives(Module):
 
     def fault(self, node_id: Any, kind: str) -> dict[str, Any]:
         i, bus, drive = self._drive(node_id)
-        if kind not in FAULTS:
+        if not isinstance(kind, str) or kind not in FAULTS:
             raise RpcError(f"unknown fault {kind!r}; kinds: {', '.join(FAULTS)}")
         bus.inject(i, kind)
         self.log.warning("drive %d: fault %s injected", i, kind)
@@ -101,7 +101,7 @@ class CanDrives(Module):
 
     def clear(self, node_id: Any, kind: str | None = None) -> dict[str, Any]:
         i, bus, drive = self._drive(node_id)
-        if kind is not None and kind not in FAULTS:
+        if kind is not None and (not isinstance(kind, str) or kind not in FAULTS):
             raise RpcError(f"unknown fault {kind!r}; kinds: {', '.join(FAULTS)}")
         bus.clear(i, kind)
         self.log.info("drive %d: fault %s cleared", i, kind or "(all)")

@@ -50,7 +50,8 @@ it is; the answer says `stopped` with the last point reached. While the arm cann
 hardware's reading is stale, a joint is faulted, or a joint lags its reference by more than
 `lead`: a simulator slower than real time) the trajectory's clock stands still and the joints
 hold, so the arm follows the path instead of cutting corners to catch up; after `grace` it stops. The part's state carries its progress. One trajectory at a time:
-requests are served in turn.
+requests are served in turn, and one that waited more than 2 s behind another is refused unrun
+(its client may have given up).
 """
 from __future__ import annotations
 
@@ -269,12 +270,14 @@ class ControlBoard:
         self._inbox.clear()
         if self._run is not None:
             self._end(TrajectoryStatus.STOPPED, f"{self.base_key}: {why}")
-        self._hold(list(range(self.dof)))
+        self._hold(list(range(self.dof)), quick_stopped=set(quick))
 
     def _on_estop(self, state: estop.EStop) -> None:
-        """Obeys the newest estop announcement (the boards' echoes of one are older or equal)."""
+        """Obeys an engagement at once, and a reset only when it is newer than the engagement (the
+        boards' echoes of one are older or equal): a clock that runs behind must never make a board
+        ignore an emergency stop."""
         with self._lock:
-            if state.stamp <= self.estop.stamp:
+            if state.stamp <= self.estop.stamp and not (state.engaged and not self.estop.engaged):
                 return
             was, self.estop = self.estop.engaged, state
             self._write_estop_file(state)
@@ -585,8 +588,9 @@ class ControlBoard:
             self._supersede(idx, "stop")
             self._hold(idx)
 
-    def _hold(self, joints: list[int]) -> None:
-        """Each joint holds where it is: `pos` as its target, `posd` its setpoint; `vel` and `torq`
+    def _hold(self, joints: list[int], quick_stopped: set[int] = frozenset()) -> None:
+        """Each joint holds where it is: `pos` as its target, `posd` its setpoint (re-entered when the
+        hardware was quick-stopped, which leaves a drive deaf to setpoints); `vel` and `torq`
         switch to `posd` at the measured position, as the watchdog does. A faulted joint gets
         its targets only (its hardware refuses commands)."""
         try:
@@ -599,6 +603,8 @@ class ControlBoard:
                     self.pos_target[j] = float(np.clip(here[j], self.joints[j].lower, self.joints[j].upper))
                     if j not in self.faults:
                         self.backend.write(Mode.POS, [self.pos_target[j]], [j])
+                elif self.modes[j] == Mode.POSD and j in quick_stopped and j not in self.faults:
+                    self._set_mode(j, Mode.POSD)
                 elif self.modes[j] == Mode.POSD:
                     self.posd_target[j] = self.posd_setpoint[j]
                 elif self.modes[j] in (Mode.VEL, Mode.TORQ):

@@ -201,7 +201,9 @@ class _Dispatch:
             try:
                 reply = self.node.request(worker, self.parts[i], RolloutReply, timeout=self.timeout)
                 reply.workers = [worker]
-            except RpcError as exc:
+            except Exception as exc:                      # whatever it is, the batch must hear of it, never hang
+                if not isinstance(exc, RpcError):
+                    exc = RpcError(f"rollout request to {worker} failed: {type(exc).__name__}: {exc}")
                 with self.changed:
                     if self.assigned.get(worker) == i:    # else it was taken back when the worker vanished
                         del self.assigned[worker]

@@ -23,7 +23,7 @@ from modules.controller_manager.control_board import ControlBoard
 from shared.bus import Node, RpcError
 from shared.can.emulated import EmulatedDrives
 from shared.contracts.board import BoardClient, JointCommand, JointTrajectory
-from shared.contracts.estop import EStopClient
+from shared.contracts.estop import EStop, EStopClient
 from shared.robot import load_robot
 from tests.controller.hw_sim import ARM, Rig
 from tests.controller.test_can_backend import IDS, JOINTS
@@ -154,6 +154,7 @@ def test_estop_on_the_can_back_end_quick_stops_a_velocity_move(bus: Bus) -> None
         try:
             rpc = bus.node("console").client("teoSim/leftArm/rpc", timeout=5.0)
             assert rpc.call("set", "icmd", "cmod", 0, "vel") == "ok"
+            assert rpc.call("set", "icmd", "cmod", 1, "posd") == "ok"       # a quick stop leaves a drive deaf
             assert rpc.call("set", "vmo", 0, 20.0) == "ok"
             assert wait_until(lambda: drives[21].degrees > 2.0, 3.0)        # it moves
             estop = EStopClient(bus.node("operator"), "teoSim")
@@ -169,6 +170,17 @@ def test_estop_on_the_can_back_end_quick_stops_a_velocity_move(bus: Bus) -> None
             assert not estop.reset()["leftArm"].engaged
             assert rpc.call("set", "icmd", "cmod", 0, "pos") == "ok"
             assert rpc.call("set", "pos", 0, 1.0) == "ok"
+            assert rpc.call("set", "posd", 1, 3.0) == "ok"                  # the posd joint follows again
+            assert wait_until(lambda: abs(drives[23].degrees - 3.0) < 0.3, 5.0), drives[23].degrees
+            assert rpc.call("set", "icmd", "cmod", 1, "idl") == "ok"        # and an idle one is enabled after one
+            assert estop.engage("again")["leftArm"].engaged and not estop.reset()["leftArm"].engaged
+            assert rpc.call("set", "icmd", "cmod", 1, "pos") == "ok"
+            assert rpc.call("set", "pos", 1, 1.0) == "ok"
+            assert wait_until(lambda: abs(drives[23].degrees - 1.0) < 0.3, 5.0), drives[23].degrees
+            late = EStop(engaged=True, reason="clock behind", source="a host whose clock is behind", stamp=1.0)
+            estop._pub.put(late)                         # older than the reset it follows: obeyed all the same
+            assert wait_until(lambda: rpc.call("status")["estop"]["engaged"], 3.0)
+            assert not estop.reset()["leftArm"].engaged
         finally:
             stop.set()
             loop.join(timeout=2.0)

@@ -42,7 +42,8 @@ import canopen
 import numpy as np
 from canopen.profiles.p402 import State402
 
-from modules.controller_manager.backends.base import Backend, BackendError, FaultError, JointReading, PartContext
+from modules.controller_manager.backends.base import (Backend, BackendError, FaultError, JointReading, PartContext,
+                                                      Setting)
 from shared.contracts import keys
 from shared.can import ipos
 from shared.can.emulated import EmulatedDrives
@@ -435,12 +436,16 @@ class CanBackend(Backend):
         """CiA 402 quick stop of these joints' drives (RPDO1, no answer awaited: it works while an
         SDO would time out); streamed setpoints stop. A `pos` command afterwards enables the drive
         again (controlword enable operation), which is how the board holds a stopped joint."""
+        stopped = []
         for j in joints:
             drive = self.drives[j]
             with self._state_lock:
                 drive.setpoint = None
+                if drive_state(drive.statusword) != "OPERATION ENABLED":
+                    continue                  # not moving; a quick stop would only disable it
             self.network.send_message(0x200 + drive.id, QUICK_STOP_FRAME)
-        log.warning("quick stop of joints %s", joints)
+            stopped.append(j)
+        log.warning("quick stop of joints %s", stopped)
 
     def set_mode(self, j: int, mode: Mode) -> None:
         drive, mode = self.drives[j], Mode(mode)
@@ -460,6 +465,15 @@ class CanBackend(Backend):
         elif mode == Mode.VEL:
             self._sdo(drive, ipos.TARGET_VELOCITY, 0)
         self._sdo(drive, ipos.MODES_OF_OPERATION, ipos.OPMODE[mode.value])
+        state = drive_state(int(self._sdo(drive, ipos.STATUSWORD)))
+        if state == "QUICK STOP ACTIVE" and mode == Mode.IDL:   # left by a quick stop: idle is switched on
+            self._walk(drive, [(State402.CW_DISABLE_VOLTAGE, "SWITCH ON DISABLED")])
+            state = "SWITCH ON DISABLED"
+        if state == "SWITCH ON DISABLED":       # a drive quick-stopped while not enabled
+            self._walk(drive, [(State402.CW_SHUTDOWN, "READY TO SWITCH ON")])
+            state = "READY TO SWITCH ON"
+        if state == "READY TO SWITCH ON":
+            self._walk(drive, [(State402.CW_SWITCH_ON, "SWITCHED ON")])
         if mode == Mode.IDL:
             self._walk(drive, [(State402.CW_SWITCH_ON, "SWITCHED ON")])
         elif drive_state(int(self._sdo(drive, ipos.STATUSWORD))) != "OPERATION ENABLED":
@@ -499,10 +513,11 @@ class CanBackend(Backend):
                 drive.setpoint = drive.units.current_for_torque(value)
 
     def set_ref_speed(self, j: int, speed: float) -> None:
-        drive = self.drives[j]
-        self._sdo(drive, ipos.PROFILE_VELOCITY, abs(drive.units.speed(min(abs(speed), drive.joint.max_velocity))))
+        self.check_limits(Setting.SPEED, [speed], [j])
+        self._sdo(self.drives[j], ipos.PROFILE_VELOCITY, abs(self.drives[j].units.speed(speed)))
 
     def set_ref_acceleration(self, j: int, acceleration: float) -> None:
+        self.check_limits(Setting.ACCELERATION, [acceleration], [j])
         self._sdo(self.drives[j], ipos.PROFILE_ACCELERATION, self.drives[j].units.acceleration(acceleration))
 
     def read(self) -> JointReading:

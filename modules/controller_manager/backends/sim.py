@@ -5,8 +5,8 @@ and torque. This back end maps the control-board modes onto them: `posd` → ser
 given; `pos` → a trapezoidal profile (reference speed and acceleration) generated here and sent
 as servo setpoints every `update()`, as a drive's profile-position mode would; `vel` and `torq`
 → the same simulator modes; `idl` → zero torque. The hardware is lost (every joint faulted, its
-readings stale) when its state has not come for more than `state_timeout` (the simulator killed or
-paused); meanwhile the profiles stand still and nothing is sent, and when the state comes back
+readings stale) when its state has not come for more than `state_timeout` (the simulator killed
+or stalled); meanwhile the profiles stand still and nothing is sent, and when the state comes back
 the profiles start from where the joints are then, so nothing planned before the loss moves the
 arm. A stall of this process itself is not taken for a loss (as the CAN back end's heartbeat
 check does). `set_mode(j, idl)` is the recovery: it needs the state to be coming again.
@@ -196,5 +196,5 @@ class SimBackend(Backend):
 
     def close(self) -> None:
         """Leave the joints holding where they are (the simulator keeps its last servo setpoints)."""
-        if self._pub is not None and self._sub is not None and self._sub.latest() is not None and not self.faults():
-            self._send("pos", self._state().position, list(range(self.dof)))
+        if self._pub is not None and self._valid is not None and not self.faults():
+            self._send("pos", np.clip(self._state().position, self.lower, self.upper), list(range(self.dof)))
