@@ -153,7 +153,8 @@ def test_canopen_base_node_402_enables_an_emulated_drive_and_completes_a_move(ri
     network.connect(interface="zenoh", channel="teoSim/can/rightArm", session=rig.bus.node().session)
     try:
         node = BaseNode402(15, ipos.object_dictionary(15))
-        network.add_node(node)
+        node.sdo.RESPONSE_TIMEOUT, node.sdo.MAX_RETRIES = 1.0, 2   # as the CAN back end: a loaded machine
+        network.add_node(node)                                     # answers an SDO later than canopen's 0.3 s
         node.nmt.state = "OPERATIONAL"
         node.setup_402_state_machine(read_pdos=False)
         node.state = "OPERATION ENABLED"
