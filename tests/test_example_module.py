@@ -86,8 +86,9 @@ def test_the_example_app_reports_the_arms_speed_while_it_moves(example_app: Node
     assert wait_until(board.done, 15.0, 0.1)
     moved_for = time.monotonic() - started
     assert board.encoders()[0] == pytest.approx(20, abs=0.5)
+    states, speeds = dict(seen), list(speeds)       # snapshots: the subscribers' threads go on adding
     final = speeds[-1]
-    matched = [(s, seen[s.stamp]) for s in speeds if s.stamp in seen]
+    matched = [(s, states[s.stamp]) for s in speeds if s.stamp in states]
     assert len(matched) > 100                       # the whole move, ≥ 3 s of a 100 Hz stream
     for s, state in matched:                        # the derived key is the state's |velocity| …
         assert s.names == state.names and len(s.names) == 6
@@ -97,7 +98,7 @@ def test_the_example_app_reports_the_arms_speed_while_it_moves(example_app: Node
     # the peak covers every speed received; the module saw every state, while this test may miss a few
     # of its samples on a busy machine (streams drop rather than block), so the peak can be one missed
     assert final.peak[0] >= max(s.speed[0] for s in speeds)
-    assert final.peak[0] <= max(abs(state.velocity[0]) for state in seen.values()) * 1.5
+    assert final.peak[0] <= max(abs(state.velocity[0]) for state in states.values()) * 1.5
     # the move's mean speed, as a bound: the simulator's measured speed wavers on a busy machine
     assert final.peak[0] >= 0.8 * 20 / moved_for
     assert final.speed[0] < 1.0                     # arrived: still again
