@@ -2,8 +2,11 @@
 drive fault (`set icmd cmod J fidl`) from the joint vocabulary, and a whole timed trajectory."""
 from __future__ import annotations
 
+import contextlib
 import threading
 import uuid
+from collections.abc import Iterator
+from typing import Any
 
 import numpy as np
 import pytest
@@ -17,6 +20,29 @@ from tests.controller.test_can_backend import IDS, JOINTS
 from tests.support import Bus, wait_until
 
 pytestmark = pytest.mark.timeout(30)
+
+
+@contextlib.contextmanager
+def running_board(bus: Bus, channel: str, **options: Any) -> Iterator[ControlBoard]:
+    """The left arm's control board on the CAN back end over `channel`, updated every 10 ms on a
+    thread of its own, as the controller manager's loop does."""
+    board = ControlBoard(bus.node("cm"), "teoSim", "leftArm",
+                         make_backend("can", JOINTS, interface="virtual", channel=channel), **options)
+    board.open()
+    stop = threading.Event()
+
+    def control_loop() -> None:
+        while not stop.wait(0.01):
+            board.update()
+
+    loop = threading.Thread(target=control_loop)
+    loop.start()
+    try:
+        yield board
+    finally:
+        stop.set()
+        loop.join(timeout=2.0)
+        board.close()
 
 
 def test_fault_force_idle_then_position_mode_again(bus: Bus) -> None:
@@ -46,27 +72,11 @@ def test_fault_force_idle_then_position_mode_again(bus: Bus) -> None:
 
 def test_a_hermite_trajectory_on_emulated_drives_completes_at_its_last_point(bus: Bus) -> None:
     channel = f"cmt-{uuid.uuid4().hex[:8]}"
-    with EmulatedDrives(IDS, channel=channel):
-        board = ControlBoard(bus.node("cm"), "teoSim", "leftArm",
-                             make_backend("can", JOINTS, interface="virtual", channel=channel))
-        board.open()
-        stop = threading.Event()
-
-        def control_loop() -> None:          # the controller manager's 100 Hz update
-            while not stop.wait(0.01):
-                board.update()
-
-        loop = threading.Thread(target=control_loop)
-        loop.start()
-        try:
-            client = BoardClient(bus.node("console"), "teoSim", "leftArm")
-            points = np.array([[5.0, -5.0], [10.0, -12.0]])
-            result = client.execute(JointTrajectory(times=np.array([0.5, 1.0]), positions=points,
-                                                    velocities=np.array([[10.0, -12.0], [0.0, 0.0]])))
-            assert result.status == "completed" and result.point == 1, result
-            np.testing.assert_allclose(result.position, points[-1], atol=0.2)
-            assert board.modes == ["pos", "pos"] and board.watchdog_trips == 0
-        finally:
-            stop.set()
-            loop.join(timeout=2.0)
-            board.close()
+    with EmulatedDrives(IDS, channel=channel), running_board(bus, channel) as board:
+        client = BoardClient(bus.node("console"), "teoSim", "leftArm")
+        points = np.array([[5.0, -5.0], [10.0, -12.0]])
+        result = client.execute(JointTrajectory(times=np.array([0.5, 1.0]), positions=points,
+                                                velocities=np.array([[10.0, -12.0], [0.0, 0.0]])))
+        assert result.status == "completed" and result.point == 1, result
+        np.testing.assert_allclose(result.position, points[-1], atol=0.2)
+        assert board.modes == ["pos", "pos"] and board.watchdog_trips == 0

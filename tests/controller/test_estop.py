@@ -26,7 +26,8 @@ from shared.contracts.board import BoardClient, JointCommand, JointTrajectory
 from shared.contracts.estop import EStop, EStopClient
 from shared.robot import load_robot
 from tests.controller.hw_sim import ARM, Rig
-from tests.controller.test_can_backend import IDS, JOINTS
+from tests.controller.test_can_backend import IDS
+from tests.controller.test_can_board import running_board
 from tests.support import ROOT, Bus, wait_until
 
 pytestmark = pytest.mark.timeout(90)
@@ -138,50 +139,33 @@ def test_estop_on_the_sim_back_end_holds_refuses_survives_board_restarts_and_res
 
 def test_estop_on_the_can_back_end_quick_stops_a_velocity_move(bus: Bus) -> None:
     channel = f"cme-{uuid.uuid4().hex[:8]}"
-    with EmulatedDrives(IDS, channel=channel) as drives:
-        board = ControlBoard(bus.node("cm"), "teoSim", "leftArm",
-                             make_backend("can", JOINTS, interface="virtual", channel=channel),
-                             estop_reaction="quick-stop")
-        board.open()
-        stop = threading.Event()
-
-        def control_loop() -> None:          # the controller manager's 100 Hz update
-            while not stop.wait(0.01):
-                board.update()
-
-        loop = threading.Thread(target=control_loop)
-        loop.start()
-        try:
-            rpc = bus.node("console").client("teoSim/leftArm/rpc", timeout=5.0)
-            assert rpc.call("set", "icmd", "cmod", 0, "vel") == "ok"
-            assert rpc.call("set", "icmd", "cmod", 1, "posd") == "ok"       # a quick stop leaves a drive deaf
-            assert rpc.call("set", "vmo", 0, 20.0) == "ok"
-            assert wait_until(lambda: drives[21].degrees > 2.0, 3.0)        # it moves
-            estop = EStopClient(bus.node("operator"), "teoSim")
-            assert estop.engage("bench test")["leftArm"].engaged
-            assert wait_until(lambda: rpc.call("get", "icmd", "cmod", 0) == "posd", 3.0)   # held where it is
-            time.sleep(0.3)
-            held = drives[21].degrees
-            time.sleep(0.5)
-            assert drives[21].degrees == pytest.approx(held, abs=0.5)
-            with pytest.raises(RpcError, match="emergency stop engaged by cgda estop .*bench test"):
-                rpc.call("set", "icmd", "cmod", 0, "vel")
-            assert rpc.call("status")["estop"]["reason"] == "bench test"
-            assert not estop.reset()["leftArm"].engaged
-            assert rpc.call("set", "icmd", "cmod", 0, "pos") == "ok"
-            assert rpc.call("set", "pos", 0, 1.0) == "ok"
-            assert rpc.call("set", "posd", 1, 3.0) == "ok"                  # the posd joint follows again
-            assert wait_until(lambda: abs(drives[23].degrees - 3.0) < 0.3, 5.0), drives[23].degrees
-            assert rpc.call("set", "icmd", "cmod", 1, "idl") == "ok"        # and an idle one is enabled after one
-            assert estop.engage("again")["leftArm"].engaged and not estop.reset()["leftArm"].engaged
-            assert rpc.call("set", "icmd", "cmod", 1, "pos") == "ok"
-            assert rpc.call("set", "pos", 1, 1.0) == "ok"
-            assert wait_until(lambda: abs(drives[23].degrees - 1.0) < 0.3, 5.0), drives[23].degrees
-            late = EStop(engaged=True, reason="clock behind", source="a host whose clock is behind", stamp=1.0)
-            estop._pub.put(late)                         # older than the reset it follows: obeyed all the same
-            assert wait_until(lambda: rpc.call("status")["estop"]["engaged"], 3.0)
-            assert not estop.reset()["leftArm"].engaged
-        finally:
-            stop.set()
-            loop.join(timeout=2.0)
-            board.close()
+    with EmulatedDrives(IDS, channel=channel) as drives, running_board(bus, channel, estop_reaction="quick-stop"):
+        rpc = bus.node("console").client("teoSim/leftArm/rpc", timeout=5.0)
+        assert rpc.call("set", "icmd", "cmod", 0, "vel") == "ok"
+        assert rpc.call("set", "icmd", "cmod", 1, "posd") == "ok"       # a quick stop leaves a drive deaf
+        assert rpc.call("set", "vmo", 0, 20.0) == "ok"
+        assert wait_until(lambda: drives[21].degrees > 2.0, 3.0)        # it moves
+        estop = EStopClient(bus.node("operator"), "teoSim")
+        assert estop.engage("bench test")["leftArm"].engaged
+        assert wait_until(lambda: rpc.call("get", "icmd", "cmod", 0) == "posd", 3.0)   # held where it is
+        time.sleep(0.3)
+        held = drives[21].degrees
+        time.sleep(0.5)
+        assert drives[21].degrees == pytest.approx(held, abs=0.5)
+        with pytest.raises(RpcError, match="emergency stop engaged by cgda estop .*bench test"):
+            rpc.call("set", "icmd", "cmod", 0, "vel")
+        assert rpc.call("status")["estop"]["reason"] == "bench test"
+        assert not estop.reset()["leftArm"].engaged
+        assert rpc.call("set", "icmd", "cmod", 0, "pos") == "ok"
+        assert rpc.call("set", "pos", 0, 1.0) == "ok"
+        assert rpc.call("set", "posd", 1, 3.0) == "ok"                  # the posd joint follows again
+        assert wait_until(lambda: abs(drives[23].degrees - 3.0) < 0.3, 5.0), drives[23].degrees
+        assert rpc.call("set", "icmd", "cmod", 1, "idl") == "ok"        # and an idle one is enabled after one
+        assert estop.engage("again")["leftArm"].engaged and not estop.reset()["leftArm"].engaged
+        assert rpc.call("set", "icmd", "cmod", 1, "pos") == "ok"
+        assert rpc.call("set", "pos", 1, 1.0) == "ok"
+        assert wait_until(lambda: abs(drives[23].degrees - 1.0) < 0.3, 5.0), drives[23].degrees
+        late = EStop(engaged=True, reason="clock behind", source="a host whose clock is behind", stamp=1.0)
+        estop._pub.put(late)                         # older than the reset it follows: obeyed all the same
+        assert wait_until(lambda: (rpc.call("status")["estop"] or {}).get("engaged"), 3.0)
+        assert not estop.reset()["leftArm"].engaged

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import logging
 import time
-from collections.abc import Iterator
 
 import numpy as np
 import pytest
@@ -15,19 +14,10 @@ from modules.controller_manager.control_board import Controller
 from shared.bus import RpcError
 from shared.contracts.board import BoardClient, JointCommand, JointState, JointTrajectory
 from tests.controller.hw_sim import Rig
-from tests.support import Bus, wait_until
+from tests.support import wait_until
 
 pytestmark = pytest.mark.timeout(60)
 BOARD_LOG = "modules.controller_manager.control_board"
-
-
-@pytest.fixture
-def rig(bus: Bus) -> Iterator[Rig]:
-    r = Rig(bus)
-    try:
-        yield r
-    finally:
-        r.close()
 
 
 def test_non_finite_or_out_of_range_references_are_refused_and_the_state_stream_goes_on(rig: Rig) -> None:

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import logging
 import time
-from collections.abc import Iterator
 from concurrent.futures import Future, ThreadPoolExecutor
 
 import numpy as np
@@ -17,19 +16,10 @@ from shared.contracts.board import (BoardClient, JointCommand, JointState, Joint
                                     TrajectoryResult)
 from shared.robot import fk, load_robot, matrix_to_pose
 from tests.controller.hw_sim import Rig
-from tests.support import Bus, wait_until
+from tests.support import wait_until
 
 pytestmark = pytest.mark.timeout(60)
 ARM = load_robot("teo").part("leftArm")
-
-
-@pytest.fixture
-def rig(bus: Bus) -> Iterator[Rig]:
-    r = Rig(bus)
-    try:
-        yield r
-    finally:
-        r.close()
 
 
 def test_pos_move_reaches_target_and_reports_done(rig: Rig) -> None:
